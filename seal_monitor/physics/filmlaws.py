@@ -1,0 +1,76 @@
+"""Simple analytic film laws (for tests, and where a seal's film is given by its
+coefficients rather than its geometry). They implement :class:`.chain.FilmLaw`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq
+
+
+@dataclass(frozen=True)
+class PowerLawFilm:
+    """F(h) = F_inf + A h^-m ; K_s = m A h^-(m+1) ; K_inf = kinf_factor F/h ;
+    C0 = c0_ref (h_ref/h)^3. Tilt coefficients from the axial ones with the face's
+    radius of gyration r_g: K_a = K r_g^2, C_a = C r_g^2.
+
+    Construct with :meth:`from_equilibrium` from a closing force, gap and stiffness.
+    """
+
+    f_inf_n: float
+    a_coef: float
+    m_exp: float
+    kinf_factor: float
+    c0_ref_n_s_per_m: float
+    h_ref_m: float
+    r_gyration_m: float
+
+    @classmethod
+    def from_equilibrium(cls, closing_force_n: float, gap_m: float, stiffness_n_per_m: float,
+                         squeeze_damping_n_s_per_m: float, r_gyration_m: float,
+                         m_exp: float = 1.5, kinf_factor: float = 1.0) -> PowerLawFilm:
+        """A law with F(gap_m) = closing_force_n [N] and K_s(gap_m) = stiffness [N/m]."""
+        a_h = stiffness_n_per_m * gap_m / m_exp  # A h^-m at the gap
+        f_inf = closing_force_n - a_h
+        if f_inf < 0:
+            raise ValueError("stiffness too high for this closing force and exponent")
+        return cls(f_inf, a_h * gap_m**m_exp, m_exp, kinf_factor,
+                   squeeze_damping_n_s_per_m, gap_m, r_gyration_m)
+
+    def force_n(self, h_m):
+        """Opening force [N] at gap h_m [m]."""
+        h = np.asarray(h_m, float)
+        return self.f_inf_n + self.a_coef * h ** (-self.m_exp)
+
+    def stiffness_n_per_m(self, h_m):
+        """Static stiffness -dF/dh [N/m]."""
+        h = np.asarray(h_m, float)
+        return self.m_exp * self.a_coef * h ** (-self.m_exp - 1)
+
+    def k_inf_n_per_m(self, h_m):
+        """Locked-gas (high-frequency) stiffness [N/m]; always above K_s."""
+        h = np.asarray(h_m, float)
+        return np.maximum(self.kinf_factor * self.force_n(h) / h,
+                          1.5 * self.stiffness_n_per_m(h))
+
+    def squeeze_damping_n_s_per_m(self, h_m):
+        """Low-frequency squeeze damping [N s/m]."""
+        h = np.asarray(h_m, float)
+        return self.c0_ref_n_s_per_m * (self.h_ref_m / h) ** 3
+
+    def tilt_stiffness_n_m_per_rad(self, h_m):
+        """Static tilt stiffness [N m/rad]."""
+        return self.stiffness_n_per_m(h_m) * self.r_gyration_m**2
+
+    def tilt_damping_n_m_s_per_rad(self, h_m):
+        """Tilt squeeze damping [N m s/rad]."""
+        return self.squeeze_damping_n_s_per_m(h_m) * self.r_gyration_m**2
+
+    def equilibrium_gap_m(self, closing_force_n: float) -> float:
+        """Gap [m] where F(h) equals closing_force_n [N]."""
+        if closing_force_n <= self.f_inf_n:
+            raise ValueError("closing force below the film's asymptotic force: no equilibrium")
+        return float(brentq(lambda h: float(self.force_n(h)) - closing_force_n, 1e-9, 1e-3,
+                            xtol=1e-16, rtol=1e-14))
