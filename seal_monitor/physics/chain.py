@@ -168,7 +168,13 @@ class FilmTable:
 def build_film_table(
     film: FilmLaw, h_min_m: float = 0.02e-6, h_max_m: float = 60e-6, n: int = 241
 ) -> FilmTable:
-    """Tabulate a film law on a uniform grid in ln h for the compiled engine."""
+    """Tabulate a film law on a uniform grid in ln h for the compiled engine (on the film's
+    own tabulated range where it has one; the engine extrapolates linearly in ln-ln)."""
+    tab = getattr(film, "table", None)
+    if callable(tab):
+        t = tab()
+        h_min_m = max(h_min_m, float(getattr(t, "h_min_m", h_min_m)))
+        h_max_m = min(h_max_m, float(getattr(t, "h_max_m", h_max_m)))
     x = np.linspace(np.log(h_min_m), np.log(h_max_m), n)
     h = np.exp(x)
     f = np.asarray(film.force_n(h), float)
