@@ -163,6 +163,7 @@ class FilmTable:
     dx: float
     y: np.ndarray  # (3, n)
     dy: np.ndarray  # (3, n)
+    notes: list[str] = field(default_factory=list)
 
 
 def build_film_table(
@@ -181,9 +182,9 @@ def build_film_table(
     ks = np.asarray(film.stiffness_n_per_m(h), float)
     kinf = np.asarray(film.k_inf_n_per_m(h), float)
     c0 = np.asarray(film.squeeze_damping_n_s_per_m(h), float)
-    dk = kinf - ks
-    if np.any(f <= 0) or np.any(dk <= 0) or np.any(c0 <= 0):
-        raise ValueError("film law must give F > 0, K_inf > K_s and C0 > 0 over the table")
+    if np.any(f <= 0) or np.any(ks <= 0):
+        raise ValueError("film law must give F > 0 and K_s > 0 over the table")
+    dk, c0, clamped = _passive(ks, kinf, c0)
     tau = c0 / dk
     y = np.vstack([np.log(f), np.log(dk), np.log(tau)])
     dy = np.empty_like(y)
@@ -191,13 +192,33 @@ def build_film_table(
     # ln dK and ln tau: derivative from a fine central difference of the film functions
     eps = 1e-4
     hp, hm = h * np.exp(eps), h * np.exp(-eps)
-    dkp = np.asarray(film.k_inf_n_per_m(hp)) - np.asarray(film.stiffness_n_per_m(hp))
-    dkm = np.asarray(film.k_inf_n_per_m(hm)) - np.asarray(film.stiffness_n_per_m(hm))
-    c0p = np.asarray(film.squeeze_damping_n_s_per_m(hp))
-    c0m = np.asarray(film.squeeze_damping_n_s_per_m(hm))
+    dkp, c0p, _ = _passive(np.asarray(film.stiffness_n_per_m(hp)),
+                           np.asarray(film.k_inf_n_per_m(hp)),
+                           np.asarray(film.squeeze_damping_n_s_per_m(hp)))
+    dkm, c0m, _ = _passive(np.asarray(film.stiffness_n_per_m(hm)),
+                           np.asarray(film.k_inf_n_per_m(hm)),
+                           np.asarray(film.squeeze_damping_n_s_per_m(hm)))
     dy[1] = (np.log(dkp) - np.log(dkm)) / (2 * eps)
     dy[2] = (np.log(c0p / dkp) - np.log(c0m / dkm)) / (2 * eps)
-    return FilmTable(float(x[0]), float(x[1] - x[0]), y, dy)
+    notes = []
+    if clamped.any():
+        notes.append(
+            f"film is not passive for gaps {h[clamped].min() * 1e6:.2f}-"
+            f"{h[clamped].max() * 1e6:.2f} um (narrow groove theory gives K_inf < 1.05 K_s or "
+            "C0 < 0 there: the grooves pump energy in); the engine uses K_inf >= 1.05 K_s and "
+            "C0 >= 1e-6 s x K_s there")
+    return FilmTable(float(x[0]), float(x[1] - x[0]), y, dy, notes)
+
+
+def _passive(ks: np.ndarray, kinf: np.ndarray, c0: np.ndarray
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Delta K = K_inf - K_s and C0 floored to a passive (energy-absorbing) Maxwell branch:
+    Delta K >= 0.05 K_s and C0 >= 1e-6 s x K_s. Returns (dK, C0, clamped mask)."""
+    dk = kinf - ks
+    dk_min = 0.05 * ks
+    c0_min = 1e-6 * ks
+    clamped = (dk < dk_min) | (c0 < c0_min)
+    return np.maximum(dk, dk_min), np.maximum(c0, c0_min), clamped
 
 
 @dataclass
@@ -231,6 +252,7 @@ class CompiledChain:
     ring_names: list[str] = field(default_factory=list)
     film_r_outer_m: float = 0.0
     gap_tol_m: float = 1e-10
+    notes: list[str] = field(default_factory=list)
 
     def atol(self, gap_tol_m: float | None = None) -> np.ndarray:
         """Absolute tolerances per state component for a gap accuracy gap_tol_m [m]."""
@@ -434,4 +456,5 @@ def compile_chain(model: ChainModel, gap_tol_m: float = 1e-10) -> CompiledChain:
         gap_tol_m=gap_tol_m,
     )
     cc._film_ks = film_ks
+    cc.notes = [n for t in tables for n in t.notes]
     return cc
