@@ -308,11 +308,12 @@ def _fig_n370(fig_dir: Path, duration_s: float) -> str:
     tw = StreamingTwin(build_model(load_preset("n370")), use_angle=False)
     t, z, _ = vibration(800.0, 150e-6, duration_s, FS, 0.02)
     r = tw.advance(0.0, FS, z)
-    fig, axs = plt.subplots(3, 1, figsize=(7.5, 7.5), sharex=True)
-    axs[0].plot(t, z * 1e6, color="k", lw=0.5, label="rotor face z0")
+    fig, axs = plt.subplots(3, 1, figsize=(7.5, 7.5))
+    win = t > duration_s - 4 / 800.0  # the last four vibration periods, zoomed
+    axs[0].plot(t[win], z[win] * 1e6, color="k", lw=1.0, label="rotor face z0")
     for i, n in enumerate(tw.cc.ring_names):
-        axs[0].plot(t, r.ring_z_m[:, i] * 1e6, lw=0.5, label=n)
-    axs[0].set_ylabel("displacement [um]")
+        axs[0].plot(t[win], r.ring_z_m[win, i] * 1e6, lw=0.9, label=n)
+    axs[0].set_ylabel("displacement [um]\n(last 4 periods)")
     axs[0].legend(fontsize=7, ncol=4)
     axs[1].plot(t, r.rotor_ring_liftoff_m * 1e6, color="C3", lw=0.6)
     axs[1].set_ylabel("rotor ring lift-off\ndelta0 [um]")
