@@ -232,7 +232,7 @@ def frequency_responses(fig_dir: Path | None = None) -> CaseResult:
             axs[0].loglog(f, np.abs(fr.gap), color=c, label=f"{name}: gap / z0")
             axs[0].loglog(f, np.abs(frs.gap), color=c, ls=":", label=f"{name}: sampled 20 kHz")
             axs[1].semilogx(f, np.degrees(np.angle(fr.gap)), color=c)
-            for i, rn in enumerate(cc.ring_names):
+            for i in range(len(cc.ring_names)):
                 axs[0].loglog(f, np.abs(fr.rings[i] - 1), color=c, alpha=0.35, lw=0.8)
         axs[0].set_ylabel("|H| (gap or ring - rotor) per z0")
         axs[1].set_ylabel("phase of gap [deg]")

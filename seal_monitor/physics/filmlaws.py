@@ -74,3 +74,61 @@ class PowerLawFilm:
             raise ValueError("closing force below the film's asymptotic force: no equilibrium")
         return float(brentq(lambda h: float(self.force_n(h)) - closing_force_n, 1e-9, 1e-3,
                             xtol=1e-16, rtol=1e-14))
+
+
+@dataclass(frozen=True)
+class PlainFaceFilm:
+    """Fluid film between plain (ungrooved) parallel annular faces r1..r2: the contact seal's
+    film in separation mode (the paper's K0, D0 of Fig. 2b).
+
+    Static force: the hydrostatic share F_h [N] of the sealed pressure (pressure gradient
+    factor), independent of the gap for parallel faces; a vanishing static stiffness
+    (1e-3 K_inf) keeps the law well posed. Dynamic: the squeeze film of an annulus,
+    C0 = 3 pi mu / (2 h^3) [r2^4 - r1^4 - (r2^2 - r1^2)^2 / ln(r2/r1)], stiffening to the
+    locked-gas limit K_inf = p_m A / h at high squeeze numbers (Maxwell-Zener).
+    """
+
+    r_inner_m: float
+    r_outer_m: float
+    static_force_n: float
+    mean_pressure_pa: float
+    viscosity_pa_s: float
+    reference_gap_m: float
+
+    @property
+    def area_m2(self) -> float:
+        return float(np.pi * (self.r_outer_m**2 - self.r_inner_m**2))
+
+    def k_inf_n_per_m(self, h_m):
+        """Locked-gas stiffness p_m A / h [N/m]."""
+        return self.mean_pressure_pa * self.area_m2 / np.asarray(h_m, float)
+
+    def stiffness_n_per_m(self, h_m):
+        """Static stiffness [N/m]: 1e-3 of K_inf (parallel faces carry a gap-independent
+        hydrostatic force)."""
+        return 1e-3 * self.k_inf_n_per_m(h_m)
+
+    def force_n(self, h_m):
+        """Static film force [N]: F_h at the reference gap."""
+        h = np.asarray(h_m, float)
+        return self.static_force_n + 1e-3 * self.mean_pressure_pa * self.area_m2 * np.log(
+            self.reference_gap_m / h)
+
+    def squeeze_damping_n_s_per_m(self, h_m):
+        """Incompressible squeeze damping of the parallel annulus [N s/m]."""
+        h = np.asarray(h_m, float)
+        r1, r2 = self.r_inner_m, self.r_outer_m
+        bracket = r2**4 - r1**4 - (r2**2 - r1**2) ** 2 / np.log(r2 / r1)
+        return 3 * np.pi * self.viscosity_pa_s / (2 * h**3) * bracket
+
+    def tilt_stiffness_n_m_per_rad(self, h_m):
+        rg2 = (self.r_outer_m**2 + self.r_inner_m**2) / 4
+        return self.stiffness_n_per_m(h_m) * rg2
+
+    def tilt_damping_n_m_s_per_rad(self, h_m):
+        rg2 = (self.r_outer_m**2 + self.r_inner_m**2) / 4
+        return self.squeeze_damping_n_s_per_m(h_m) * rg2
+
+    def equilibrium_gap_m(self, closing_force_n: float) -> float:
+        """The reference gap (the film's static force does not depend on the gap)."""
+        return self.reference_gap_m

@@ -186,7 +186,7 @@ def _tilt_inertia(m: float, ro: float, ri: float) -> float:
 
 def film_for(spec: SealSpec):
     """The GasFilm (narrow groove theory) of a gas seal spec."""
-    from .film import FaceGeometry, GasFilm, GrooveBand, OperatingPoint
+    from .film import FaceGeometry, GrooveBand, OperatingPoint
 
     bands_raw = spec.get("face.groove_bands")
     if not isinstance(bands_raw, list) or not bands_raw:

@@ -73,7 +73,7 @@ def reference_run(cc: CompiledChain, sample_rate_hz: float, z0_m: np.ndarray,
             E.switching(y, sz, modes, nr, cc.etype, cc.eiface, cc.epar, cc.eq0, g)
             g_start = g.copy()
 
-            def make_event(e: int, g_start=g_start):
+            def make_event(e: int, sz: float = sz):
                 def ev(_t, yy):
                     gg = np.empty(ne)
                     E.switching(yy, sz, modes, nr, cc.etype, cc.eiface, cc.epar, cc.eq0, gg)
@@ -93,10 +93,10 @@ def reference_run(cc: CompiledChain, sample_rate_hz: float, z0_m: np.ndarray,
                       if cc.etype[e] in (E.CONTACT, E.FRICTION) and np.isfinite(g_start[e])
                       and abs(g_start[e]) > 0.0]
 
-            def fun(_t, yy):
+            def fun(_t, yy, sz=sz, sa=sa):
                 return eval_rhs(cc, yy, modes, sz, sa, use_tilt)[0]
 
-            def jac(_t, yy):
+            def jac(_t, yy, sz=sz, sa=sa):
                 return eval_rhs(cc, yy, modes, sz, sa, use_tilt)[1]
 
             sol = solve_ivp(fun, (t, dt), y, method=method, rtol=rtol, atol=atol,

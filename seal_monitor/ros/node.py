@@ -263,19 +263,19 @@ class SealMonitorNode(Node):
 
     def _srv_ack(self, request, response):
         return self._srv_result(self.monitor.alarms.acknowledge(
-            request.alarm_id, self._now_s(), request.operator), response)
+            request.alarm_id, self._now_s(), request.operator_name), response)
 
     def _srv_reset(self, request, response):
         return self._srv_result(self.monitor.alarms.reset(
-            request.alarm_id, self._now_s(), request.operator), response)
+            request.alarm_id, self._now_s(), request.operator_name), response)
 
     def _srv_shelve(self, request, response):
         if request.duration_s == 0.0:
             res = self.monitor.alarms.unshelve(request.alarm_id, self._now_s(),
-                                               request.operator)
+                                               request.operator_name)
         else:
             res = self.monitor.alarms.shelve(request.alarm_id, request.duration_s,
-                                             self._now_s(), request.operator)
+                                             self._now_s(), request.operator_name)
         return self._srv_result(res, response)
 
 
@@ -286,15 +286,25 @@ def alarm_id(kind: str, level: str) -> str:
 
 def main(ros_args: list[str] | None = None) -> int:
     """Run the node until SIGINT/SIGTERM; writes the state file and exits 0."""
-    from rclpy.executors import ExternalShutdownException
+    import signal
 
+    from rclpy._rclpy_pybind11 import RCLError
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+    # SIGTERM as SIGINT: a clean stop whenever it arrives, even before the executor exists
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
     rclpy.init(args=["seal_monitor_node", *(ros_args or [])])
+    executor = SingleThreadedExecutor()
     node = None
     try:
         node = SealMonitorNode()
-        rclpy.spin(node)
+        executor.add_node(node)
+        executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RCLError:
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             try:
@@ -302,5 +312,6 @@ def main(ros_args: list[str] | None = None) -> int:
             except Exception:  # noqa: BLE001 - shutting down, context may be gone
                 pass
             node.destroy_node()
+        executor.shutdown()
         rclpy.try_shutdown()
     return 0

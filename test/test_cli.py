@@ -1,0 +1,163 @@
+"""The console scripts: ``seal-monitor --help`` and every subcommand's ``--help`` exit 0.
+
+Run through the venv's installed console scripts, as a user would. Also: the cheap-import
+contract (no rclpy for --help or offline commands), ROS argument splitting, the installed
+package metadata, and the ``seal_monitor_node`` executable starting and stopping cleanly.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+import sys
+from importlib import resources
+from pathlib import Path
+
+import pytest
+
+import ros_peers
+from seal_monitor import __version__, cli
+
+COMMANDS = list(cli.COMMANDS)
+#: Commands that must work without ROS: importing their module must not import rclpy.
+OFFLINE = ["simulate", "analyze", "presets", "validate", "envelope"]
+
+
+def _run(args: list[str], **kwargs) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(args, capture_output=True, text=True, timeout=60, **kwargs)
+
+
+def _script(venv_bin: Path, name: str) -> str:
+    path = venv_bin / name
+    assert path.is_file(), f"{path} missing: run `bash scripts/dev.sh setup`"
+    return str(path)
+
+
+def test_help_lists_every_command(venv_bin: Path) -> None:
+    res = _run([_script(venv_bin, "seal-monitor"), "--help"])
+    assert res.returncode == 0, res.stderr
+    for name in COMMANDS:
+        assert re.search(rf"^\s+{name}\s", res.stdout, flags=re.M), f"{name} not in --help"
+
+
+def test_version(venv_bin: Path) -> None:
+    res = _run([_script(venv_bin, "seal-monitor"), "--version"])
+    assert res.returncode == 0
+    assert res.stdout.strip() == f"seal-monitor {__version__}"
+
+
+def test_no_command_prints_usage(venv_bin: Path) -> None:
+    res = _run([_script(venv_bin, "seal-monitor")])
+    assert res.returncode == 2
+    assert "usage: seal-monitor" in res.stdout
+
+
+@pytest.mark.parametrize("name", COMMANDS)
+def test_subcommand_help(venv_bin: Path, name: str) -> None:
+    res = _run([_script(venv_bin, "seal-monitor"), name, "--help"])
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.startswith(f"usage: seal-monitor {name}")
+
+
+def test_help_does_not_import_ros_or_numpy() -> None:
+    code = (
+        "import sys\n"
+        "from seal_monitor import cli\n"
+        "try:\n"
+        "    cli.main(['--help'])\n"
+        "except SystemExit:\n"
+        "    pass\n"
+        "print(sorted(m for m in ('rclpy', 'numpy', 'scipy') if m in sys.modules))\n"
+    )
+    res = _run([sys.executable, "-c", code])
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.strip().splitlines()[-1] == "[]"
+
+
+@pytest.mark.parametrize("name", OFFLINE)
+def test_offline_command_module_does_not_import_rclpy(name: str) -> None:
+    if cli.load_command(name) is None:
+        pytest.skip(f"seal_monitor.commands.{name} is not in this build yet")
+    code = (
+        "import sys\n"
+        f"import seal_monitor.commands.{name}\n"
+        "print('rclpy' in sys.modules)\n"
+    )
+    res = _run([sys.executable, "-c", code])
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.strip().splitlines()[-1] == "False"
+
+
+@pytest.mark.parametrize("name", COMMANDS)
+def test_command_module_contract(name: str) -> None:
+    module = cli.load_command(name)
+    if module is None:
+        pytest.skip(f"seal_monitor.commands.{name} is not in this build yet")
+    assert isinstance(module.HELP, str) and module.HELP.strip()
+    assert callable(module.add_arguments) and callable(module.run)
+
+
+def test_split_ros_args() -> None:
+    own, ros = cli.split_ros_args(["node", "--ros-args", "-r", "__ns:=/a", "--", "-v"])
+    assert own == ["node", "-v"]
+    assert ros == ["--ros-args", "-r", "__ns:=/a", "--"]
+    assert cli.split_ros_args(["replay", "x.mcap"]) == (["replay", "x.mcap"], [])
+    own, ros = cli.split_ros_args(["node", "--ros-args", "-p", "seal_id:=a"])
+    assert own == ["node"] and ros == ["--ros-args", "-p", "seal_id:=a"]
+
+
+def test_package_metadata(repo_root: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Versions agree; the venv's ament index has both packages (as seal-monitor sees it)."""
+    text = (repo_root / "package.xml").read_text(encoding="utf-8")
+    assert re.search(rf"<version>{re.escape(__version__)}</version>", text)
+    from ament_index_python.packages import get_package_share_directory
+
+    monkeypatch.delenv("AMENT_PREFIX_PATH", raising=False)
+    cli.default_ament_prefix_path()  # what seal-monitor does first
+    assert os.environ["AMENT_PREFIX_PATH"] == sys.prefix
+
+    share = Path(get_package_share_directory("seal_monitor"))
+    assert (share / "package.xml").is_file()
+    assert Path(get_package_share_directory("seal_monitor_msgs"), "msg", "Waveform.msg").is_file()
+
+
+def test_package_data_found() -> None:
+    from seal_monitor.ros.env import fastdds_profile_path
+
+    assert fastdds_profile_path().is_file()
+    presets = resources.files("seal_monitor") / "presets"
+    assert presets.is_dir()
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_node_executable_starts_and_stops(
+    venv_bin: Path, ros_env: dict[str, str], sig: signal.Signals
+) -> None:
+    """The venv's seal_monitor_node joins the graph as /seal_monitor and exits 0 on a signal."""
+    node = subprocess.Popen(
+        [_script(venv_bin, "seal_monitor_node")],
+        env=ros_env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        probe = _run(
+            [sys.executable, ros_peers.__file__, "wait-node", "seal_monitor"], env=ros_env
+        )
+        assert probe.returncode == 0, f"node not in the graph:\n{probe.stderr}"
+        node.send_signal(sig)
+        _, err = node.communicate(timeout=20)
+    except subprocess.TimeoutExpired:
+        node.kill()
+        _, err = node.communicate()
+        pytest.fail(f"node did not stop within 20 s of {sig.name}:\n{err}")
+    finally:
+        if node.poll() is None:
+            node.kill()
+            node.communicate()
+    assert node.returncode == 0, f"exit {node.returncode} after {sig.name}:\n{err}"
+    assert "Traceback" not in err, err
