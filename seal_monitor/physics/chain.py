@@ -365,7 +365,13 @@ def compile_chain(model: ChainModel, gap_tol_m: float = 1e-10) -> CompiledChain:
                 kinf = float(el.film.k_inf_n_per_m(h0a)[0])
                 kas = float(el.film.tilt_stiffness_n_m_per_rad(h0a)[0])
                 cas = float(el.film.tilt_damping_n_m_s_per_rad(h0a)[0])
-                dka = kas * (kinf - ks) / ks
+                tilt_kinf = getattr(el.film, "tilt_k_inf_n_m_per_rad", None)
+                if tilt_kinf is not None:  # the film model's own locked-gas tilt stiffness
+                    dka = float(tilt_kinf(h0a)[0]) - kas
+                else:  # same ratio as axially
+                    dka = kas * (kinf - ks) / ks
+                dka = max(dka, 0.05 * kas)
+                cas = max(cas, 1e-6 * kas)
                 p[E.P_KAS] = kas
                 p[E.P_DKA] = dka
                 p[E.P_TAUA] = cas / dka
