@@ -78,3 +78,15 @@ def venv_bin() -> Path:
 def ros_env() -> dict[str, str]:
     """A copy of the session's isolated environment, for subprocesses."""
     return dict(os.environ)
+
+
+# Property-based tests: random exploration on developer machines, a fixed (derandomised)
+# example sequence in CI so a submission's result does not depend on the draw.
+try:
+    from hypothesis import settings as _hyp_settings
+
+    _hyp_settings.register_profile("ci", derandomize=True, deadline=None, print_blob=True)
+    _hyp_settings.register_profile("dev", deadline=None, print_blob=True)
+    _hyp_settings.load_profile("ci" if os.environ.get("CI") else "dev")
+except ImportError:  # pragma: no cover - hypothesis is in requirements.txt
+    pass
