@@ -212,6 +212,10 @@ run_setup() {
   setup_deps
   setup_msgs
   setup_package
+  # compile the engine's numba kernels into their disk cache once, so the node, the tools and
+  # the tests start warm (numba re-checks the cache itself: nothing recompiles when warm)
+  log "engine: warming the numba cache"
+  "$VPY" -m seal_monitor.physics.warmup || die "the engine failed to compile (see above)"
   if command -v flock >/dev/null; then exec 9>&-; fi
   log "set-up complete in $((SECONDS - t0)) s: $VENV/bin/seal-monitor is ready"
 }

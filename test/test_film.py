@@ -8,7 +8,7 @@ import warnings
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from scipy.integrate import quad, solve_ivp
 from scipy.optimize import brentq
@@ -692,6 +692,20 @@ def test_reynolds_2d_cross_check_n370():
 # --------------------------------------------------------------------------------------------
 
 
+def _single_band_seal(r1, width, groove_share, angle_deg, depth_um, frac, p2_mpa, rpm):
+    r2 = r1 * (1 + width)
+    rg = r2 - groove_share * (r2 - r1)
+    band = GrooveBand(rg, r2, math.radians(angle_deg), depth_um * UM, frac)
+    g = FaceGeometry(r1, r2, 0.5 * (r1 + r2), (band,), 12)
+    op = OperatingPoint(p2_mpa * 1e6, 0.1e6, 300.0, film.rpm_to_rad_s(rpm), "air")
+    return g, op
+
+
+# low pressure ratio, pumping-dominated films that broke the inward shooting (CI), and the
+# stiffest corner of the strategy (SDIRK4 on the band): docs/film.md, "Shooting"
+_KW = dict(r1=0.125, width=0.25, groove_share=0.5, depth_um=2.0, frac=0.5)
+
+
 @settings(max_examples=25, deadline=None)
 @given(
     r1=st.floats(0.02, 0.15),
@@ -704,19 +718,76 @@ def test_reynolds_2d_cross_check_n370():
     rpm=st.floats(0.0, 40000.0),
     gap_um=st.floats(0.1, 50.0),
 )
+@example(**_KW, angle_deg=11.0, p2_mpa=0.111328125, rpm=3076.0, gap_um=1.0)
+@example(**_KW, angle_deg=5.0, p2_mpa=0.111328125, rpm=1006.0, gap_um=0.5)
+@example(**_KW, angle_deg=5.0, p2_mpa=0.25, rpm=1002.0, gap_um=0.5)
+@example(
+    r1=0.15, width=0.3, groove_share=0.8, angle_deg=5.0, depth_um=2.0, frac=0.5,
+    p2_mpa=0.11, rpm=40000.0, gap_um=0.1,
+)
+@example(
+    r1=0.046875, width=0.1875, groove_share=0.625, angle_deg=11.0, depth_um=2.0, frac=0.5,
+    p2_mpa=0.5, rpm=22665.0, gap_um=0.1015625,
+)
 def test_random_seals_solve(
     r1, width, groove_share, angle_deg, depth_um, frac, p2_mpa, rpm, gap_um
 ):
-    r2 = r1 * (1 + width)
-    rg = r2 - groove_share * (r2 - r1)
-    band = GrooveBand(rg, r2, math.radians(angle_deg), depth_um * UM, frac)
-    g = FaceGeometry(r1, r2, 0.5 * (r1 + r2), (band,), 12)
-    op = OperatingPoint(p2_mpa * 1e6, 0.1e6, 300.0, film.rpm_to_rad_s(rpm), "air")
+    g, op = _single_band_seal(r1, width, groove_share, angle_deg, depth_um, frac, p2_mpa, rpm)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         sol = solve_film(g, op, gap_um * UM)
-    assert sol.p_pa[0] == pytest.approx(0.1e6, rel=1e-8)
-    assert sol.p_pa[-1] == pytest.approx(p2_mpa * 1e6, rel=1e-12)
+    # inward-pumping grooves: marched from r1 (exact there), the mass flow shot at p(r2). Where
+    # the grooves pump far above p2 the end pressure is a small difference of large ones and
+    # carries their rounding (2e-12 at 0.5 MPa under an 82 MPa peak), hence 1e-9 at r2
+    assert sol.p_pa[0] == pytest.approx(0.1e6, rel=1e-12)
+    assert sol.p_pa[-1] == pytest.approx(p2_mpa * 1e6, rel=1e-9)
     assert sol.leakage_kg_s > 0.0
     assert sol.opening_force_n > hydrostatic_force_n(g, op) * (1 - 1e-9)
     assert sol.opening_force_n < sol.peak_pressure_pa * g.face_area_m2
+
+
+def test_pumping_dominated_low_pressure_film():
+    """Grooves that pump 0.11 MPa up to several MPa: the inward shooting lost the solution
+    (docs/film.md, "Shooting"). Marched outwards it is well conditioned; at 10000 rpm the band
+    is stiff for RK4 at the default steps and is stepped with SDIRK4. Checked against RK4 with
+    fine steps, the vectorised solver, finite differences and the frequency-domain limit."""
+    for rpm, stiff in ((3076.0, False), (10000.0, True)):
+        g, op = _single_band_seal(**_KW, angle_deg=5.0, p2_mpa=0.111328125, rpm=rpm)
+        h = 0.5 * UM
+        model = film._Model(g, op, None)
+        assert model.outward
+        assert bool(model.stiff(model.coeffs(np.array([h])))[0][0]) is stiff
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            sol = solve_film(g, op, h)
+            fine = solve_film(g, op, h, steps_per_unit_log_r=8000.0)  # RK4 throughout
+            c = film_coefficients(g, op, [h * (1 - 1e-4), h, h * (1 + 1e-4)])
+            k = linearised_dynamic_stiffness(g, op, h, np.array([1e-3]))
+        assert sol.p_pa[0] == op.p_inner_pa
+        assert sol.p_pa[-1] == pytest.approx(op.p_outer_pa, rel=1e-12)
+        assert sol.peak_pressure_pa > 10 * op.p_outer_pa
+        assert sol.opening_force_n == pytest.approx(fine.opening_force_n, rel=1e-7)
+        assert sol.leakage_kg_s == pytest.approx(fine.leakage_kg_s, rel=1e-7)
+        assert c.force_n[1] == pytest.approx(sol.opening_force_n, rel=1e-11)
+        assert c.leakage_kg_s[1] == pytest.approx(sol.leakage_kg_s, rel=1e-9)
+        k_fd = -(c.force_n[2] - c.force_n[0]) / (2e-4 * h)
+        assert c.stiffness_n_per_m[1] == pytest.approx(k_fd, rel=1e-5)
+        assert k[0].real == pytest.approx(c.stiffness_n_per_m[1], rel=1e-6)
+        assert k[0].imag / (2 * np.pi * 1e-3) == pytest.approx(c.damping_n_s_per_m[1], rel=1e-5)
+
+
+def test_bidirectional_face_solves():
+    """Bands pumping both ways (towards a central dam): marched inwards, against the outer
+    band's pumping; fine at these conditions (docs/film.md, "Shooting")."""
+    outer = GrooveBand(0.105, 0.1125, math.radians(15), 7 * UM, 0.5, True)
+    inner = GrooveBand(0.09, 0.097, math.radians(15), 7 * UM, 0.5, False)
+    g = FaceGeometry(0.09, 0.1125, 0.095, (outer, inner), 12)
+    op = OperatingPoint(0.12e6, 0.1e6, 298.0, film.rpm_to_rad_s(30000.0))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sol = solve_film(g, op, 1.0 * UM)
+        c = film_coefficients(g, op, [1.0 * UM])
+    assert sol.p_pa[0] == pytest.approx(op.p_inner_pa, rel=1e-9)
+    assert sol.p_pa[-1] == op.p_outer_pa
+    assert sol.peak_pressure_pa > 10 * op.p_outer_pa  # both bands pump towards the dam
+    assert c.force_n[0] == pytest.approx(sol.opening_force_n, rel=1e-11)

@@ -30,7 +30,9 @@ Narrow groove theory (Muijderman; Vohr & Chow; Gabriel 1994): the grooved band i
 smooth band with pitch-averaged flow coefficients A (pressure flow) and B (groove pumping) for an
 isothermal ideal gas without slip. On a band ``m' = 2 pi r p / (R T) (A dp/dr + B w r)`` is the
 constant inward mass flow; on an ungrooved dam B = 0 and p^2 is linear in ln r. The mass flow
-is found by shooting from the outer to the inner edge. Stiffness, squeeze damping and the tilt
+is found by shooting from one edge to the other, in the direction in which the band equation
+is stable (outwards for inward-pumping grooves; RK4, or SDIRK4 where that is stiff; see
+``docs/film.md``, "Shooting"). Stiffness, squeeze damping and the tilt
 coefficients come from the linearised compressible (NGT-averaged) Reynolds equation, integrated
 alongside the steady solution (forward sensitivities), not from differences of noisy solves.
 """
@@ -75,8 +77,10 @@ __all__ = [
 
 _TWO_PI = 2.0 * math.pi
 
-#: Default RK4 resolution: steps per unit of ln(r) on every radial segment (at least
-#: ``_MIN_STEPS`` per segment). A segment of 0.1 in ln r gets 120 steps.
+#: Default resolution: steps per unit of ln(r) on a dam, ``_BAND_STEP_FACTOR`` times that on a
+#: groove band (at least ``_MIN_STEPS`` per segment; a dam of 0.1 in ln r gets 120 steps). The
+#: band that ends at the far edge of the march ends in a finer geometric tail
+#: (``_band_steps_of``).
 DEFAULT_STEPS_PER_UNIT_LOG_R = 1200.0
 _MIN_STEPS = 24
 
@@ -354,7 +358,7 @@ def narrow_groove_coefficients(
 
 
 # --------------------------------------------------------------------------------------------
-# The radial model: segments, RK4 marching, shooting
+# The radial model: segments, RK4 / SDIRK4 marching, shooting
 # --------------------------------------------------------------------------------------------
 
 
@@ -362,16 +366,134 @@ def narrow_groove_coefficients(
 class _Segment:
     s_hi: float  # ln r at the outer end
     s_lo: float  # ln r at the inner end
-    n: int  # RK4 steps
+    n: int  # steps
     band: GrooveBand | None
 
 
 # Rows of the full (sensitivity) state, see _Model.march_full.
 _NROW = 23
+# Row blocks of its right-hand side: the du rows (a unit mass flow change, the uniform-gap
+# response, the two squeeze responses, the tilt response and its squeeze), the squeeze-flow
+# rows 11, 14, 19 (whose values are the sources of the du rows 12, 15, 20) with the du rows
+# they integrate (8, 1, 17), and the pressure-perturbation integrals with their du rows.
+_ROWS_DU = np.array([1, 8, 12, 15, 17, 20])
+_ROWS_FLOW = np.array([11, 14, 19])
+_SRC_FLOW = np.array([2, 3, 5])  # positions in _ROWS_DU of rows 12, 15, 20
+_FLOW_SRC = np.array([1, 0, 4])  # positions in _ROWS_DU of rows 8, 1, 17
+_ROWS_INT = np.array([5, 6, 7, 9, 10, 13, 16, 18, 21, 22])
+_INT_SRC = np.array([0, 0, 0, 1, 1, 2, 3, 4, 5, 3])
+
+#: Groove bands get this many times the steps per unit of ln r of a dam. Marching outwards,
+#: RK4 resolves the fast damping of deviations near a band's low-pressure end less well than
+#: the inward march resolved their growth (Type 28SC's outer band at sub-um gaps).
+_BAND_STEP_FACTOR = 2.0
+
+#: Geometric tail of the band that ends at the far edge (``_band_steps_of``): it replaces the
+#: last _TAIL_STEPS uniform steps by steps shrinking by _TAIL_RATIO to about _TAIL_MIN.
+_TAIL_STEPS = 2
+_TAIL_RATIO = 2.0 / 3.0
+_TAIL_MIN = 1e-3
+
+#: A groove band is stepped with the L-stable SDIRK4 instead of the classical RK4 where the
+#: bound ``lambda |ds|`` of its contraction rate per step exceeds this (RK4 is stable to 2.78).
+_STIFF_LAMBDA_DS = 2.0
+
+# L-stable, stiffly accurate singly diagonally implicit Runge-Kutta method of order 4
+# (Hairer & Wanner, Solving ODEs II, Sec. IV.6, "SDIRK4", gamma = 1/4).
+_SDIRK_GAMMA = 0.25
+_SDIRK_C = (0.25, 0.75, 11.0 / 20.0, 0.5, 1.0)
+_SDIRK_A = (
+    (),
+    (0.5,),
+    (17.0 / 50.0, -1.0 / 25.0),
+    (371.0 / 1360.0, -137.0 / 2720.0, 15.0 / 544.0),
+    (25.0 / 24.0, -49.0 / 48.0, 125.0 / 16.0, -85.0 / 12.0),
+)
+
+
+def _rk4_step(rhs, s0: float, ds: float, y):
+    k1 = rhs(s0, y)
+    k2 = rhs(s0 + 0.5 * ds, y + (0.5 * ds) * k1)
+    k3 = rhs(s0 + 0.5 * ds, y + (0.5 * ds) * k2)
+    k4 = rhs(s0 + ds, y + ds * k3)
+    return y + (ds / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+def _sdirk4_step(stage, s0: float, ds: float, y):
+    """One SDIRK4 step; ``stage(s, base, hg) -> (Y, F)`` solves Y = base + hg f(s, Y)."""
+    hg = _SDIRK_GAMMA * ds
+    fs: list = []
+    yi = y
+    for ci, ai in zip(_SDIRK_C, _SDIRK_A, strict=True):
+        base = y
+        for aij, fj in zip(ai, fs, strict=False):
+            base = base + (aij * ds) * fj
+        yi, fi = stage(s0 + ci * ds, base, hg)
+        fs.append(fi)
+    return yi  # stiffly accurate: the last stage is the step's result
+
+
+def _band_steps_of(s_a: float, s_b: float, n: int, last: bool) -> tuple[tuple[float, float], ...]:
+    """Steps (s0, ds) across a band from s_a to s_b: n uniform ones; on the band that ends at
+    the far edge the last ``_TAIL_STEPS`` of them are replaced by a geometric tail that
+    shrinks by ``_TAIL_RATIO`` per step down to about ``_TAIL_MIN`` of a step. There the
+    solution must meet the far edge pressure, which can be small against the pressure the
+    grooves pump away per step; uniform steps then make the end pressure a saw-tooth
+    function of the mass flow (spurious roots)."""
+    ds = (s_b - s_a) / n
+    if not last or n <= _TAIL_STEPS:
+        return tuple((s_a + i * ds, ds) for i in range(n))
+    nt = int(math.ceil(math.log(_TAIL_MIN) / math.log(_TAIL_RATIO)))
+    w = _TAIL_RATIO ** np.arange(1, nt + 1)
+    tail = w * (_TAIL_STEPS * ds / w.sum())
+    n_u = n - _TAIL_STEPS
+    out = [(s_a + i * ds, ds) for i in range(n_u)]
+    s0 = s_a + n_u * ds
+    for t in tail[:-1]:
+        out.append((s0, float(t)))
+        s0 += float(t)
+    out.append((s0, s_b - s0))  # land exactly on s_b
+    return tuple(out)
+
+
+def _implicit_p(base, hg, km_a, cbe_a, floor: float):
+    """Stage of the implicit band march in p = sqrt(u): solve ``P = base + hg f(P)`` with
+    ``f = (km_a / P - cbe_a) / 2`` (= (du/ds) / (2p); km_a = K m / A, cbe_a = c / A).
+
+    P^2 - b P - q = 0 with b = base - hg cbe_a / 2, q = hg km_a / 2. Marching in the pumping's
+    stable direction with the flow going that way (q > 0), f grows without bound as P -> 0,
+    so there is always one positive root: p stays positive, whatever the stage's base
+    (u = p^2 in the same stage can be driven through zero by the method's negative
+    coefficients, where sqrt(u) has no derivative). Otherwise (a trial flow the wrong way)
+    the larger root, or, where there is none (the film would collapse), the double root's
+    position b / 2, at least ``floor`` (the stages take their derivative as (P - base) / hg,
+    which stays finite there). Returns ``(P, du/ds at P)``.
+    """
+    b = base - (0.5 * hg) * cbe_a
+    q = (0.5 * hg) * km_a
+    disc = b * b + 4.0 * q
+    r = np.sqrt(np.maximum(disc, 0.0))
+    # cancellation-free: (b + r)/2 for b >= 0, 2q/(r - b) for b < 0 (q > 0 there)
+    neg = b < 0.0
+    den = np.where(neg, r - b, 1.0)
+    p = np.where(neg, 2.0 * q / np.where(den > 0.0, den, 1.0), 0.5 * (b + r))
+    p = np.where(disc >= 0.0, p, 0.5 * b)
+    p = np.maximum(p, floor)
+    return p, km_a - cbe_a * p
 
 
 class _Model:
-    """Radial NGT model of one (geometry, operating point); vectorised over the gap."""
+    """Radial NGT model of one (geometry, operating point); vectorised over the gap.
+
+    The shooting marches from one edge to the other in the direction in which the band
+    equation is stable: on a band ``du/ds = (K m - c(s) sqrt(u))/A`` with c = 2 w B r^2 > 0
+    for inward pumping, and ``d(du)/ds = -c/(2 A sqrt(u)) du``: perturbations decay as s grows.
+    Marching inwards (against that) they grow like exp(int c/(2 A p) ds), which for strongly
+    pumped, low-pressure films (pumped pressure rise >> p) exceeds 1/eps: the end pressure then
+    jumps from far above to below zero between neighbouring floating-point mass flows. Faces
+    whose bands pump inwards are therefore marched outwards, from p(r1) = p_inner to r2, and
+    faces with outward-pumping bands inwards (mixed faces by the majority of their bands).
+    """
 
     def __init__(
         self, geom: FaceGeometry, op: OperatingPoint, steps_per_unit_log_r: float | None
@@ -389,11 +511,35 @@ class _Model:
         segs = []
         for r_in, r_out, band in geom.segments():
             s_hi, s_lo = math.log(r_out), math.log(r_in)
-            n = max(_MIN_STEPS, int(math.ceil((s_hi - s_lo) * spu)))
+            fac = 1.0 if band is None else _BAND_STEP_FACTOR
+            n = max(_MIN_STEPS, int(math.ceil((s_hi - s_lo) * spu * fac)))
             segs.append(_Segment(s_hi, s_lo, n, band))
         self.segs = tuple(segs)
         self.s_outer = math.log(geom.r_outer_m)
         self.s_inner = math.log(geom.r_inner_m)
+        n_in = sum(1 for b in geom.bands if b.pumps_inward)
+        #: March from r1 outwards (True) or from r2 inwards (False).
+        self.outward = n_in > len(geom.bands) - n_in
+        #: +1 marching outwards (ds > 0), -1 inwards.
+        self.sign = 1.0 if self.outward else -1.0
+        if self.outward:
+            self.path = tuple((j, segs[j].s_lo, segs[j].s_hi) for j in reversed(range(len(segs))))
+            self.u_start, self.u_target, self.s_start = self.u_in, self.u_out, self.s_inner
+        else:
+            self.path = tuple((j, segs[j].s_hi, segs[j].s_lo) for j in range(len(segs)))
+            self.u_start, self.u_target, self.s_start = self.u_out, self.u_in, self.s_outer
+        #: Band steps in marching order, (s0, ds) per step, see ``_band_steps_of``.
+        self.steps = {
+            j: _band_steps_of(s_a, s_b, segs[j].n, j == self.path[-1][0])
+            for j, s_a, s_b in self.path
+            if segs[j].band is not None
+        }
+        #: Below this pressure the pumping term is frozen (trial flows far off the solution).
+        self.floor = 1e-6 * math.sqrt(max(self.u_out, self.u_in))
+        self.p_min = math.sqrt(min(self.u_out, self.u_in))
+        #: Smallest p^2 met by the last ``integrate``, and the largest at its segment ends.
+        self.last_u_min: np.ndarray | None = None
+        self.last_u_max: np.ndarray | None = None
 
     # -- coefficients -----------------------------------------------------------------------
     def coeffs(self, h: np.ndarray) -> list[tuple[np.ndarray, ...]]:
@@ -424,59 +570,113 @@ class _Model:
                 )
         return out
 
-    # -- steady state: u = p^2 and y = du/dm -------------------------------------------------
-    def march_base(self, co, m: np.ndarray, record: bool = False):
-        """Integrate u = p^2 from r2 to r1 at inward mass flow m [kg/s] (array over gaps).
+    def stiff(self, co) -> list[np.ndarray | None]:
+        """Per segment: per gap, True where the band is stepped with SDIRK4 (None: never).
 
-        Returns ``(u_end, u_max, (s_nodes, u_nodes))``; the nodes are recorded only when
-        ``record`` (single gap). Below a pressure floor the pumping term is frozen, so trial
-        mass flows far above the solution stay finite (their residual is simply negative).
+        The contraction rate of the band equation is lambda = c(s) / (2 A p); at the solution
+        p >= min(p_inner, p_outer) on a band marched in its stable direction (u has no interior
+        minimum there), so ``c(r_out) / (2 A p_min) |ds|`` bounds lambda |ds|. The choice
+        depends on the gap only (not on the trial mass flow), so the residual stays smooth.
         """
-        k = self.k
-        u = np.full(m.shape, self.u_out)
-        umax = u.copy()
-        floor = 1e-6 * math.sqrt(max(self.u_out, self.u_in))
-        rec_s: list[float] = [self.s_outer] if record else []
-        rec_u: list[np.ndarray] = [u.copy()] if record else []
+        out: list[np.ndarray | None] = []
         for seg, (inv_a, _aha, cb, _cbh, _heff) in zip(self.segs, co, strict=True):
-            span = seg.s_lo - seg.s_hi
+            if seg.band is None or self.omega == 0.0:
+                out.append(None)
+                continue
+            ds = (seg.s_hi - seg.s_lo) / seg.n
+            bound = cb * self.sign * math.exp(2.0 * seg.s_hi) * inv_a * ds / (2.0 * self.p_min)
+            out.append(bound > _STIFF_LAMBDA_DS)  # > 0 only in the stable direction
+        return out
+
+    # -- steady state: u = p^2 -----------------------------------------------------------------
+    def _band_u(self, u, km, inv_a, cb, steps, implicit: bool, rec):
+        """March u over one band (``steps``: (s0, ds) pairs, see ``_band_steps_of``): RK4 or
+        SDIRK4. Returns u at the band's end; appends the nodes to ``rec`` = (s list, u list)
+        if given."""
+        floor = self.floor
+        if implicit:  # in p, see _implicit_p
+            km_a = km * inv_a
+            cb_a = cb * inv_a
+
+            def stage(s, base, hg):
+                cbe_a = cb_a * math.exp(2.0 * s)
+                p, _fu = _implicit_p(base, hg, km_a, cbe_a, floor)
+                return p, (p - base) / hg
+
+            p = np.sqrt(np.maximum(u, 0.0))
+            for s0, ds in steps:
+                p = _sdirk4_step(stage, s0, ds, p)
+                if rec is not None:
+                    rec[0].append(s0 + ds)
+                    rec[1].append(p * p)
+            return p * p
+
+        def f(s, uu):
+            sq = np.sqrt(np.maximum(uu, floor * floor))
+            return (km - cb * math.exp(2.0 * s) * sq) * inv_a
+
+        for s0, ds in steps:
+            u = _rk4_step(f, s0, ds, u)
+            if rec is not None:
+                rec[0].append(s0 + ds)
+                rec[1].append(u.copy())
+        return u
+
+    def march_base(self, co, m: np.ndarray, record: bool = False, stiff=None):
+        """Integrate u = p^2 across the face at inward mass flow m [kg/s] (array over gaps).
+
+        From the starting edge (``self.path``) to the other one. Returns
+        ``(u_end, (s_nodes, u_nodes))``; the nodes are recorded only when
+        ``record`` (single gap). Below a pressure floor the pumping term is frozen, so trial
+        mass flows far off the solution stay finite (their residual simply has a definite sign).
+        """
+        if stiff is None:
+            stiff = self.stiff(co)
+        k = self.k
+        u = np.full(m.shape, self.u_start)
+        rec = ([self.s_start], [u.copy()]) if record else None
+        for j, s_a, s_b in self.path:
+            seg = self.segs[j]
+            inv_a, _aha, cb, _cbh, _heff = co[j]
+            span = s_b - s_a
             if seg.band is None:
                 # dam: u' = K m / A, u linear in s
                 slope = k * m * inv_a
-                if record:  # nodes uniform in pressure, see ``integrate``
-                    p_a = float(np.sqrt(u[0]))
-                    p_b = float(np.sqrt(max(u[0] + slope[0] * span, 0.0)))
+                u_b = u + slope * span
+                if rec is not None:  # nodes uniform in pressure, see ``integrate``
+                    p_a = math.sqrt(max(float(u[0]), 0.0))
+                    p_b = math.sqrt(max(float(u_b[0]), 0.0))
+                    inv_sum = 1.0 / (p_a + p_b) if p_a + p_b > 0.0 else 0.0
                     for i in range(1, seg.n + 1):
                         xi = i / seg.n
                         p_i = p_a + (p_b - p_a) * xi
-                        rec_s.append(seg.s_hi + span * xi * (p_a + p_i) / (p_a + p_b))
-                        rec_u.append(np.array([p_i * p_i]))
-                u = u + slope * span
-                umax = np.maximum(umax, u)
+                        rec[0].append(s_a + span * xi * (p_a + p_i) * inv_sum)
+                        rec[1].append(np.array([p_i * p_i]))
+                u = u_b
                 continue
+            steps = self.steps[j]
             km = k * m
+            mask = stiff[j]
+            if mask is None or not mask.any() or mask.all():
+                imp = mask is not None and bool(mask.all())
+                u = self._band_u(u, km, inv_a, cb, steps, imp, rec)
+            else:
+                u = u.copy()
+                for imp, sel in ((False, ~mask), (True, mask)):
+                    u[sel] = self._band_u(u[sel], km[sel], inv_a[sel], cb[sel], steps, imp, None)
+        return u, rec if rec is not None else ([], [])
 
-            def f(s, uu, km=km, inv_a=inv_a, cb=cb):
-                sq = np.sqrt(np.maximum(uu, floor * floor))
-                return (km - cb * math.exp(2.0 * s) * sq) * inv_a
+    def _end_residual(self, u_end: np.ndarray) -> np.ndarray:
+        # in pressure, not p^2: where the pumping dominates the end pressure is about linear in
+        # m (p ~ K m / c), p^2 quadratic. Signed root below zero (trial flows whose p^2 falls
+        # through zero keep a residual that is continuous and monotone in m).
+        p_end = np.sign(u_end) * np.sqrt(np.abs(u_end))
+        return self.sign * (math.sqrt(self.u_target) - p_end)
 
-            ds = span / seg.n
-            for i in range(seg.n):
-                s0 = seg.s_hi + i * ds
-                k1 = f(s0, u)
-                k2 = f(s0 + 0.5 * ds, u + 0.5 * ds * k1)
-                k3 = f(s0 + 0.5 * ds, u + 0.5 * ds * k2)
-                k4 = f(s0 + ds, u + ds * k3)
-                u = u + (ds / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-                umax = np.maximum(umax, u)
-                if record:
-                    rec_s.append(s0 + ds)
-                    rec_u.append(u.copy())
-        return u, umax, (rec_s, rec_u)
-
-    def residual(self, co, m: np.ndarray) -> np.ndarray:
-        """Shooting residual u(r1) - p_inner^2 [Pa^2]; strictly decreasing in m."""
-        return self.march_base(co, m)[0] - self.u_in
+    def residual(self, co, m: np.ndarray, stiff=None) -> np.ndarray:
+        """Shooting residual [Pa], strictly decreasing in m: p(r1) - p_inner marching
+        inwards, p_outer - p(r2) marching outwards (p = sign(u) sqrt(|u|))."""
+        return self._end_residual(self.march_base(co, m, stiff=stiff)[0])
 
     def _flow_scale(self, co, du: np.ndarray) -> np.ndarray:
         """Mass flow that drops u by ``du`` through the whole face as pure pressure flow."""
@@ -485,70 +685,135 @@ class _Model:
             res = res + (seg.s_hi - seg.s_lo) * inv_a
         return du / (self.k * res)
 
-    def bracket(self, co, nh: int):
-        """Mass flow brackets: ``(lo, hi, g_lo, g_hi)`` with g_lo >= 0 >= g_hi."""
-        zero = np.zeros(nh)
-        u0, umax, _ = self.march_base(co, zero)
-        g0 = u0 - self.u_in
-        scale = self._flow_scale(co, np.maximum(umax, self.u_in) - min(self.u_in, self.u_out))
-        scale = np.maximum(scale, 1e-300)
-        pos = g0 > 0.0
-        neg = g0 < 0.0
-        lo = np.where(neg, -scale, 0.0)
-        hi = np.where(pos, 1.05 * scale, 0.0)
-        g_lo = np.where(neg, 0.0, g0)
-        g_hi = np.where(pos, 0.0, g0)
-        for _ in range(200):
-            if pos.any():
-                g_hi = np.where(pos, self.residual(co, hi), g_hi)
-            if neg.any():
-                g_lo = np.where(neg, self.residual(co, lo), g_lo)
-            need_hi = pos & (g_hi >= 0.0)
-            need_lo = neg & (g_lo <= 0.0)
-            if not (need_hi.any() or need_lo.any()):
+    def _pump_scale(self, co, nh: int) -> np.ndarray:
+        """|Mass flow| the grooves pump at the far edge pressure (K m = c p, no gradient), over
+        the bands pumping along the march."""
+        p_t = math.sqrt(self.u_target)
+        out = np.zeros(nh)
+        for seg, (_inv_a, _aha, cb, *_rest) in zip(self.segs, co, strict=True):
+            if seg.band is not None:
+                e2 = math.exp(2.0 * (seg.s_hi if self.outward else seg.s_lo))
+                out = np.maximum(out, np.maximum(self.sign * cb, 0.0) * e2 * p_t / self.k)
+        return out
+
+    def _dam_scale(self, co, nh: int) -> np.ndarray:
+        """Mass flow (times ``sign``) through the dams when the bands pumping along the march
+        build their zero-flow pressure rise (dp/ds = -c/(2A), exact at m = 0) on top of the far
+        edge's pressure."""
+        p_g = np.full(nh, math.sqrt(self.u_target))
+        res = np.zeros(nh)
+        for seg, (inv_a, _aha, cb, *_rest) in zip(self.segs, co, strict=True):
+            if seg.band is None:
+                res = res + (seg.s_hi - seg.s_lo) * inv_a
+            else:
+                de2 = math.exp(2.0 * seg.s_hi) - math.exp(2.0 * seg.s_lo)
+                p_g = p_g + np.maximum(0.25 * self.sign * cb * inv_a * de2, 0.0)
+        with np.errstate(divide="ignore"):
+            return np.where(res > 0.0, (p_g * p_g - self.u_start) / (self.k * res), np.inf)
+
+    def start_flow(self, co, nh: int) -> np.ndarray:
+        """First guess of the mass flow [kg/s]. With sign = +1 marching outwards, -1 inwards,
+        sign * m0 is the larger of sign * (pure pressure flow) and the smaller of two pumped
+        estimates: the flow the grooves pump at the far edge's pressure (the root where the
+        pumped film relaxes to K m = c p) and the flow through the dams under the grooves'
+        zero-flow pressure rise (the root where the pumping dominates without relaxing).
+        Trial flows too far towards the marching direction's "too small" side let the pumped
+        film collapse to the pressure floor, where the residual is flat."""
+        flow = self.sign * self._flow_scale(co, np.full(nh, self.u_out - self.u_in))
+        pumped = np.minimum(self._pump_scale(co, nh), self._dam_scale(co, nh))
+        return self.sign * np.maximum(flow, pumped)
+
+    def bracket(self, co, nh: int, stiff=None):
+        """Mass flow brackets: ``(lo, hi, g_lo, g_hi)`` with g_lo >= 0 >= g_hi.
+
+        From ``start_flow`` m0, stepping away from it by 1/4, 1, 4, ... times |m0| (below a
+        positive m0 geometrically, m0 / (1 + step / m0), at first) until the residual changes
+        sign; each step marches only the gaps still searching."""
+        if stiff is None:
+            stiff = self.stiff(co)
+        m0 = self.start_flow(co, nh)
+        g0 = self.residual(co, m0, stiff)
+        flow = self._flow_scale(co, np.full(nh, max(self.u_in, self.u_out)))
+        lo, hi = m0.copy(), m0.copy()
+        g_lo, g_hi = g0.copy(), g0.copy()
+        up = g0 > 0.0  # root above m0
+        search = g0 != 0.0
+        step = 0.25 * np.maximum(np.abs(m0), flow)
+        down_geo = m0 > 0.0
+        for it in range(200):
+            act = np.flatnonzero(search)
+            if act.size == 0:
                 break
-            hi = np.where(need_hi, 4.0 * hi, hi)
-            lo = np.where(need_lo, 4.0 * lo, lo)
+            u_a, m0_a, st_a = up[act], m0[act], step[act]
+            geo = down_geo[act] & (it < 12)  # then on to zero and negative flows
+            m_dn = np.where(geo, m0_a / (1.0 + st_a / np.where(geo, m0_a, 1.0)), m0_a - st_a)
+            trial = np.where(u_a, m0_a + st_a, m_dn)
+            co_s, sf_s = self._subset(co, stiff, act)
+            g = self.residual(co_s, trial, sf_s)
+            # a trial on the root's near side becomes the near end of the bracket
+            near = np.where(u_a, g > 0.0, g < 0.0)
+            lo_a, hi_a, glo_a, ghi_a = lo[act], hi[act], g_lo[act], g_hi[act]
+            lo[act] = np.where(u_a, trial, np.where(near, lo_a, trial))
+            g_lo[act] = np.where(u_a, g, np.where(near, glo_a, g))
+            hi[act] = np.where(u_a, np.where(near, hi_a, trial), trial)
+            g_hi[act] = np.where(u_a, np.where(near, ghi_a, g), g)
+            # the far end is the last trial, the near end the one before
+            lo[act] = np.where(u_a & ~near, lo_a, lo[act])
+            g_lo[act] = np.where(u_a & ~near, glo_a, g_lo[act])
+            hi[act] = np.where(~u_a & ~near, hi_a, hi[act])
+            g_hi[act] = np.where(~u_a & ~near, ghi_a, g_hi[act])
+            search[act] = near & (g != 0.0)
+            step[act] = 4.0 * st_a
         else:  # pragma: no cover - would mean a broken model
             raise RuntimeError("could not bracket the leakage mass flow")
         return lo, hi, g_lo, g_hi
 
+    @staticmethod
+    def _subset(co, stiff, idx):
+        """Coefficients and stiffness flags of the gaps ``idx``."""
+        co_s = [tuple(v[idx] for v in c) for c in co]
+        st_s = [None if f is None else f[idx] for f in stiff]
+        return co_s, st_s
+
     def solve_vector(self, h: np.ndarray, co=None) -> np.ndarray:
         """Inward mass flow [kg/s] for every gap in ``h`` at once.
 
-        Anderson-Bjoerck (bracketing regula falsi) on the shooting residual, element-wise;
-        it converges superlinearly and never leaves the bracket.
+        Anderson-Bjoerck (bracketing regula falsi) on the shooting residual, element-wise,
+        from the brackets of ``bracket``; it converges superlinearly and never leaves the
+        bracket. Each iteration marches only the gaps not yet converged.
         """
         if co is None:
             co = self.coeffs(h)
-        a, b, fa, fb = self.bracket(co, h.shape[0])
+        stiff = self.stiff(co)
+        a, b, fa, fb = self.bracket(co, h.shape[0], stiff)
         width0 = np.maximum(b - a, 1e-300)
-        tol_g = 1e-13 * max(self.u_out, self.u_in)
+        tol_g = 1e-13 * math.sqrt(self.u_target)  # [Pa] (the test asks 1e-12)
         done = (fa == 0.0) | (fb == 0.0)
         c = np.where(fa == 0.0, a, b)
-        c_prev = c.copy()
         for _ in range(300):
-            with np.errstate(divide="ignore", invalid="ignore"):
-                c_new = (a * fb - b * fa) / (fb - fa)
-            c_new = np.where(np.isfinite(c_new), c_new, 0.5 * (a + b))
-            c_new = np.where(done, c, c_new)
-            fc = self.residual(co, c_new)
-            same = fc * fb > 0.0  # c on the side of b: keep a, scale fa
-            mfac = np.where(fb != 0.0, 1.0 - fc / np.where(fb != 0.0, fb, 1.0), 0.5)
-            mfac = np.where(mfac > 0.0, mfac, 0.5)
-            fa_new = np.where(same, fa * mfac, fb)
-            a_new = np.where(same, a, b)
-            upd = ~done
-            a = np.where(upd, a_new, a)
-            fa = np.where(upd, fa_new, fa)
-            b = np.where(upd, c_new, b)
-            fb = np.where(upd, fc, fb)
-            c_prev, c = c, np.where(upd, c_new, c)
-            conv = (np.abs(fc) <= tol_g) | (np.abs(c - c_prev) <= 1e-14 * width0)
-            conv |= np.abs(b - a) <= 1e-15 * width0
-            done |= conv & upd
-            if done.all():
+            act = np.flatnonzero(~done)
+            if act.size == 0:
                 break
+            aa, bb, ffa, ffb = a[act], b[act], fa[act], fb[act]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                c_new = (aa * ffb - bb * ffa) / (ffb - ffa)
+            c_new = np.where(np.isfinite(c_new), c_new, 0.5 * (aa + bb))
+            co_s, st_s = self._subset(co, stiff, act)
+            fc = self.residual(co_s, c_new, st_s)
+            same = fc * ffb > 0.0  # c on the side of b: keep a, scale fa
+            mfac = np.where(ffb != 0.0, 1.0 - fc / np.where(ffb != 0.0, ffb, 1.0), 0.5)
+            mfac = np.where(mfac > 0.0, mfac, 0.5)
+            fa[act] = np.where(same, ffa * mfac, ffb)
+            a[act] = np.where(same, aa, bb)
+            b[act] = c_new
+            fb[act] = fc
+            c_prev = c[act]
+            c[act] = c_new
+            w0 = width0[act]
+            conv = np.abs(fc) <= tol_g
+            conv |= np.abs(c_new - c_prev) <= 1e-13 * np.abs(c_new) + 1e-15 * w0
+            conv |= np.abs(b[act] - a[act]) <= 1e-15 * w0
+            done[act] = conv
         else:  # pragma: no cover
             raise RuntimeError("shooting on the mass flow did not converge")
         return c
@@ -557,70 +822,128 @@ class _Model:
         """Inward mass flow [kg/s] at one gap: scipy brentq on the shooting residual."""
         hv = np.array([float(h)])
         co = self.coeffs(hv)
-        lo, hi, g_lo, g_hi = self.bracket(co, 1)
+        stiff = self.stiff(co)
+        lo, hi, g_lo, g_hi = self.bracket(co, 1, stiff)
         if g_lo[0] == 0.0:
             return float(lo[0])
         if g_hi[0] == 0.0:
             return float(hi[0])
 
         def resid(mm: float) -> float:
-            return float(self.residual(co, np.array([mm]))[0])
+            return float(self.residual(co, np.array([mm]), stiff)[0])
 
         width = float(hi[0] - lo[0])
         return float(
             brentq(resid, float(lo[0]), float(hi[0]), xtol=1e-15 * width, rtol=1e-15, maxiter=300)
         )
 
-    # -- generic marching ------------------------------------------------------------------
-    def integrate(self, co, m: np.ndarray, state: np.ndarray, make_rhs) -> np.ndarray:
-        """RK4 from r2 to r1 of ``state`` (row 0 must be u = p^2) at mass flow ``m``.
+    def check_solution(self, h: np.ndarray, u_end: np.ndarray) -> None:
+        """Raise ValueError where the march at the solved mass flow (the last ``integrate``,
+        ending at ``u_end``) reached the pressure floor or misses the far edge's pressure by
+        more than 1e-9 (plus 1e-12 of the peak pressure): the shooting lost the solution (only
+        possible marching against a band's pumping, on a face with bands pumping both ways;
+        see docs/film.md)."""
+        umin = self.last_u_min
+        if umin is None:
+            return
+        p_t = math.sqrt(self.u_target)
+        # the end pressure carries the rounding of the pressures marched through (it can be
+        # the small difference of a large pumped pressure and its drop): allow for that
+        tol = 1e-9 * p_t + 1e-12 * np.sqrt(np.maximum(self.last_u_max, 0.0))
+        miss = np.abs(np.sqrt(np.maximum(u_end, 0.0)) - p_t) > tol
+        bad = ~(umin > self.floor * self.floor) | miss
+        if np.any(bad):
+            hb = np.atleast_1d(h)[bad]
+            raise ValueError(
+                f"no steady film found at gap(s) {hb[:5]} m: shooting on the mass flow "
+                f"{'inwards' if not self.outward else 'outwards'} against a groove band's "
+                "pumping lost the solution (p^2 at the pressure floor or the far edge "
+                "pressure missed); see docs/film.md, 'Shooting'"
+            )
 
-        ``make_rhs(seg_coeffs)`` returns ``rhs(s, y) -> dy/ds`` (s scalar or per-gap array).
-        Groove bands are stepped uniformly in s = ln r. On a dam u is linear in s and p falls
-        steeply where p^2 nears the exit pressure^2, so the dam is stepped uniformly in
-        pressure: p = p_a + (p_b - p_a) xi, s(xi) = s_a + (s_b - s_a) xi (p_a + p)/(p_a + p_b),
-        ds/dxi = 2 p (s_b - s_a)/(p_a + p_b) (u is then exactly quadratic in xi).
+    # -- generic marching ------------------------------------------------------------------
+    def integrate(self, co, m: np.ndarray, state: np.ndarray, make_rhs, make_stage) -> np.ndarray:
+        """March ``state`` (row 0 must be u = p^2) across the face at mass flow ``m``.
+
+        ``make_rhs(seg_coeffs, m)`` returns ``rhs(s, y) -> dy/ds`` (s scalar or per-gap array);
+        ``make_stage(seg_coeffs, m)`` returns ``stage(s, base, hg) -> (Y, F)``, the solution of
+        Y = base + hg f(s, Y) (for SDIRK4 on stiff bands, see ``stiff``). The coefficient
+        arrays and m may be subsets of the gaps. Groove bands are stepped uniformly in
+        s = ln r. On a dam u is linear in s and p falls steeply where p^2 nears the exit
+        pressure^2, so the dam is stepped uniformly in pressure: p = p_a + (p_b - p_a) xi,
+        s(xi) = s_a + (s_b - s_a) xi (p_a + p)/(p_a + p_b), ds/dxi = 2 p (s_b - s_a)/(p_a + p_b)
+        (u is then exactly quadratic in xi).
         """
-        for seg, c in zip(self.segs, co, strict=True):
-            rhs = make_rhs(c)
+        stiff = self.stiff(co)
+        umin = state[0].real.copy()
+        umax = umin.copy()
+        for j, s_a, s_b in self.path:
+            seg = self.segs[j]
+            c = co[j]
             n = seg.n
+            span = s_b - s_a
             if seg.band is None:
-                span = seg.s_lo - seg.s_hi
+                rhs = make_rhs(c, m)
                 u_a = state[0].real
                 u_b = u_a + self.k * m * c[0] * span
-                p_a = np.sqrt(u_a)
+                p_a = np.sqrt(np.maximum(u_a, 0.0))
                 p_b = np.sqrt(np.maximum(u_b, 0.0))
-                inv_sum = 1.0 / (p_a + p_b)
+                inv_sum = 1.0 / np.maximum(p_a + p_b, 1e-300)
 
-                def frhs(xi, y, rhs=rhs, p_a=p_a, p_b=p_b, inv_sum=inv_sum, span=span, seg=seg):
+                def frhs(xi, y, rhs=rhs, p_a=p_a, p_b=p_b, inv_sum=inv_sum, span=span, s_a=s_a):
                     p = p_a + (p_b - p_a) * xi
-                    sv = seg.s_hi + span * xi * (p_a + p) * inv_sum
+                    sv = s_a + span * xi * (p_a + p) * inv_sum
                     return rhs(sv, y) * (2.0 * span * p * inv_sum)
 
                 dxi = 1.0 / n
                 for i in range(n):
-                    x0 = i * dxi
-                    k1 = frhs(x0, state)
-                    k2 = frhs(x0 + 0.5 * dxi, state + (0.5 * dxi) * k1)
-                    k3 = frhs(x0 + 0.5 * dxi, state + (0.5 * dxi) * k2)
-                    k4 = frhs(x0 + dxi, state + dxi * k3)
-                    state = state + (dxi / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+                    state = _rk4_step(frhs, i * dxi, dxi, state)
+                umin = np.minimum(umin, np.minimum(u_a, u_b))
+                umax = np.maximum(umax, np.maximum(u_a, u_b))
+                continue
+            steps = self.steps[j]
+            mask = stiff[j]
+            if mask is None or not mask.any() or mask.all():
+                imp = mask is not None and bool(mask.all())
+                state, mn = self._band_steps(state, c, m, steps, imp, make_rhs, make_stage)
             else:
-                ds = (seg.s_lo - seg.s_hi) / n
-                for i in range(n):
-                    s0 = seg.s_hi + i * ds
-                    k1 = rhs(s0, state)
-                    k2 = rhs(s0 + 0.5 * ds, state + (0.5 * ds) * k1)
-                    k3 = rhs(s0 + 0.5 * ds, state + (0.5 * ds) * k2)
-                    k4 = rhs(s0 + ds, state + ds * k3)
-                    state = state + (ds / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+                state = state.copy()
+                mn = np.empty_like(umin)
+                for imp, sel in ((False, ~mask), (True, mask)):
+                    c_sub = tuple(v[sel] for v in c)
+                    state[:, sel], mn[sel] = self._band_steps(
+                        state[:, sel], c_sub, m[sel], steps, imp, make_rhs, make_stage
+                    )
+            umin = np.minimum(umin, mn)
+            umax = np.maximum(umax, state[0].real)
+        self.last_u_min = umin
+        self.last_u_max = umax  # at the segment ends
         return state
+
+    @staticmethod
+    def _band_steps(state, c, m, steps, implicit, make_rhs, make_stage):
+        umin = state[0].real.copy()
+        if implicit:  # row 0 holds p instead of u on the way (see _implicit_p)
+            stage = make_stage(c, m)
+            state = state.copy()
+            state[0] = np.sqrt(np.maximum(state[0].real, 0.0))
+            for s0, ds in steps:
+                state = _sdirk4_step(stage, s0, ds, state)
+                umin = np.minimum(umin, state[0].real ** 2)
+            state[0] = state[0].real ** 2
+        else:
+            rhs = make_rhs(c, m)
+            for s0, ds in steps:
+                state = _rk4_step(rhs, s0, ds, state)
+                umin = np.minimum(umin, state[0].real)
+        return state, umin
 
     # -- full state: steady solution plus linearised responses -------------------------------
     def march_full(self, co, m: np.ndarray) -> np.ndarray:
         """Integrate the steady solution with its linear responses; returns the end state.
 
-        Rows (d/ds with s = ln r; integrals I accumulate ``int_{s2}^{s} ... ds``):
+        Rows (d/ds with s = ln r; integrals I accumulate ``int_{s_start}^{s} ... ds``, so
+        ``sign * I`` at the end is the integral from r1 to r2):
          0 u = p^2; 1 y = du/dm (homogeneous: unit change of the constant mass flow);
          2 force; 3 locked-gas K_inf; 4 locked-gas tilt K_inf; 5/6/7 integrals of y/(2p)
          with the axial (2 pi r^2), tilt (pi r^3) and local-tilt (pi r^4) weights;
@@ -628,65 +951,128 @@ class _Model:
          integrals, 11/12/13 first-order squeeze flow (R T dM1), du1, integral (source from the
          particular du), 14/15/16 the same with the source of the homogeneous part;
          tilt gap change (phi = r): 17 du, 18 integral, 19/20/21 squeeze, 22 tilt integral of
-         row 15.
+         row 15. All responses vanish at the starting edge.
         """
         nh = m.shape[0]
         k = self.k
+        floor2 = self.floor * self.floor
         y_state = np.zeros((_NROW, nh))
-        y_state[0] = self.u_out
+        y_state[0] = self.u_start
         two_pi, pi = _TWO_PI, math.pi
 
-        def make_rhs(c):
+        def weights(s):
+            e1 = np.exp(s)
+            e2 = e1 * e1
+            return e1, e2, two_pi * e2, pi * e2 * e1, pi * e2 * e2
+
+        def make_rhs(c, m):
+            # The rows in blocks (numpy calls, not rows, are what costs):
+            # du rows _ROWS_DU: d = (src - c_B r^2 y / (2p)) / A (+ the -dA/dh/A fu terms);
+            # pressure-perturbation integrals _ROWS_INT: weight * y_src / (2p);
+            # squeeze-flow rows 11, 14, 19: w_ax (h_eff dp + p phi).
             inv_a, aha, cb, cbh, heff = c
             km = k * m
             inv_heff = 1.0 / heff
+            nc = m.shape[0]
+            src = np.empty((_ROWS_DU.size, nc))
+            src[0] = k
 
             def rhs(s, y):
-                e1 = np.exp(s)
-                e2 = e1 * e1
-                e3 = e2 * e1
-                w_ax = two_pi * e2
-                w_tl = pi * e3
-                w_lo = pi * e2 * e2
+                e1, e2, w_ax, w_tl, w_lo = weights(s)
+                if np.ndim(e1):
+                    wint = np.stack((w_ax, w_tl, w_lo, w_ax, w_lo, w_ax, w_ax, w_tl, w_tl, w_tl))
+                else:
+                    wint = np.array(
+                        (w_ax, w_tl, w_lo, w_ax, w_lo, w_ax, w_ax, w_tl, w_tl, w_tl)
+                    )[:, None]
                 d = np.empty_like(y)
-                sq = np.sqrt(y[0])
+                sq = np.sqrt(np.maximum(y[0], floor2))
                 i2sq = 0.5 / sq
                 cbe = cb * e2
-                cbhe = cbh * e2
                 fu = (km - cbe * sq) * inv_a
                 d[0] = fu
-                d[1] = (k - cbe * y[1] * i2sq) * inv_a
+                sqh = sq * inv_heff
                 d[2] = w_ax * sq
-                d[3] = w_ax * sq * inv_heff
-                d[4] = w_tl * sq * inv_heff
-                py = y[1] * i2sq
-                d[5] = w_ax * py
-                d[6] = w_tl * py
-                d[7] = w_lo * py
-                # uniform gap perturbation
-                pd = y[8] * i2sq
-                d[8] = -(cbhe * sq + cbe * pd) * inv_a - aha * fu
-                d[9] = w_ax * pd
-                d[10] = w_lo * pd
-                d[11] = w_ax * (heff * pd + sq)
-                d[12] = (y[11] / pi - cbe * y[12] * i2sq) * inv_a
-                d[13] = w_ax * y[12] * i2sq
-                d[14] = w_ax * heff * py
-                d[15] = (y[14] / pi - cbe * y[15] * i2sq) * inv_a
-                d[16] = w_ax * y[15] * i2sq
-                # tilt perturbation: gap change proportional to r = e^s
-                pt = y[17] * i2sq
-                d[17] = -(cbhe * sq * e1 + cbe * pt) * inv_a - aha * e1 * fu
-                d[18] = w_tl * pt
-                d[19] = w_ax * (heff * pt + sq * e1)
-                d[20] = (y[19] / pi - cbe * y[20] * i2sq) * inv_a
-                d[21] = w_tl * y[20] * i2sq
-                d[22] = w_tl * y[15] * i2sq
+                d[3] = w_ax * sqh
+                d[4] = w_tl * sqh
+                pp = y[_ROWS_DU] * i2sq  # dp of rows 1, 8, 12, 15, 17, 20
+                src[1] = (-cbh * e2) * sq
+                src[4] = src[1] * e1
+                src[_SRC_FLOW] = y[_ROWS_FLOW] * (1.0 / pi)
+                dd = (src - cbe * pp) * inv_a
+                afu = aha * fu
+                dd[1] -= afu
+                dd[4] -= afu * e1
+                d[_ROWS_DU] = dd
+                d[_ROWS_INT] = wint * pp[_INT_SRC]
+                fl = heff * pp[_FLOW_SRC]
+                fl[0] += sq
+                fl[2] += sq * e1
+                d[_ROWS_FLOW] = w_ax * fl
                 return d
 
             return rhs
 
-        return self.integrate(co, m, y_state, make_rhs)
+        def make_stage(c, m):
+            # The rows are solved in index order: every row depends only on rows before it
+            # and (linearly, with the coefficient lam) on itself.
+            inv_a, aha, cb, cbh, heff = c
+            km = k * m
+            km_a = km * inv_a
+            inv_heff = 1.0 / heff
+            floor = self.floor
+
+            def stage(s, base, hg):
+                e1, e2, w_ax, w_tl, w_lo = weights(s)
+                yy = np.empty_like(base)
+                ff = np.empty_like(base)
+                cbe = cb * e2
+                cbhe = cbh * e2
+                sq, fu = _implicit_p(base[0], hg, km_a, cbe * inv_a, floor)
+                yy[0] = sq  # row 0 is p here
+                i2sq = 0.5 / sq
+                ff[0] = (sq - base[0]) / hg
+                lam = -cbe * i2sq * inv_a
+                div = 1.0 / (1.0 - hg * lam)
+
+                def lin(r, src):  # y_r' = src + lam y_r
+                    yy[r] = (base[r] + hg * src) * div
+                    ff[r] = src + lam * yy[r]
+
+                def quad(r, val):  # y_r' = val
+                    ff[r] = val
+                    yy[r] = base[r] + hg * val
+
+                lin(1, k * inv_a)
+                quad(2, w_ax * sq)
+                quad(3, w_ax * sq * inv_heff)
+                quad(4, w_tl * sq * inv_heff)
+                py = yy[1] * i2sq
+                quad(5, w_ax * py)
+                quad(6, w_tl * py)
+                quad(7, w_lo * py)
+                lin(8, -cbhe * sq * inv_a - aha * fu)
+                pd = yy[8] * i2sq
+                quad(9, w_ax * pd)
+                quad(10, w_lo * pd)
+                quad(11, w_ax * (heff * pd + sq))
+                lin(12, yy[11] / pi * inv_a)
+                quad(13, w_ax * yy[12] * i2sq)
+                quad(14, w_ax * heff * py)
+                lin(15, yy[14] / pi * inv_a)
+                quad(16, w_ax * yy[15] * i2sq)
+                lin(17, -cbhe * sq * e1 * inv_a - aha * e1 * fu)
+                pt = yy[17] * i2sq
+                quad(18, w_tl * pt)
+                quad(19, w_ax * (heff * pt + sq * e1))
+                lin(20, yy[19] / pi * inv_a)
+                quad(21, w_tl * yy[20] * i2sq)
+                quad(22, w_tl * yy[15] * i2sq)
+                return yy, ff
+
+            return stage
+
+        return self.integrate(co, m, y_state, make_rhs, make_stage)
 
 
 # --------------------------------------------------------------------------------------------
@@ -780,7 +1166,8 @@ def film_coefficients(
     co = model.coeffs(h)
     m = model.solve_vector(h, co)
     ys = model.march_full(co, m)
-    integ = -ys  # int_{s1}^{s2} of each integral row
+    model.check_solution(h, ys[0])
+    integ = model.sign * ys  # int_{s1}^{s2} of each integral row
     y_end = ys[1]
     force = integ[2]
     kappa_a = -ys[8] / y_end
@@ -815,10 +1202,13 @@ def solve_film(
 ) -> FilmSolution:
     """Steady narrow-groove film at one land gap ``gap_m`` [m].
 
-    Shoots on the inward mass flow with ``scipy.optimize.brentq`` so that the profile integrated
-    from p(r2) = p_outer meets p(r1) = p_inner. On groove bands (RK4 in s = ln r on u = p^2)
-    ``du/ds = (m' R T / pi - 2 B w r^2 p) / A``; on the dam u is linear in ln r. For several gaps
-    call it in a loop or use ``film_coefficients`` / ``GasFilm``.
+    Shoots on the inward mass flow with ``scipy.optimize.brentq``: the profile is integrated
+    from one edge pressure and the mass flow adjusted until it meets the other. The march runs
+    in the direction in which the groove bands' equation is stable (outwards from
+    p(r1) = p_inner for inward-pumping grooves, inwards from p(r2) = p_outer for outward-pumping
+    ones; docs/film.md, "Shooting"). On groove bands (RK4, or SDIRK4 where stiff, in s = ln r
+    on u = p^2) ``du/ds = (m' R T / pi - 2 B w r^2 p) / A``; on the dam u is linear in ln r.
+    For several gaps call it in a loop or use ``film_coefficients`` / ``GasFilm``.
     """
     h = float(_validate_gaps(gap_m)[0]) if np.ndim(gap_m) == 0 else None
     if h is None:
@@ -827,13 +1217,15 @@ def solve_film(
     m = model.solve_brentq(h)
     hv = np.array([h])
     co = model.coeffs(hv)
-    _, _, (rec_s, rec_u) = model.march_base(co, np.array([m]), record=True)
+    _, (rec_s, rec_u) = model.march_base(co, np.array([m]), record=True)
     s = np.array(rec_s)
     u = np.array([v[0] for v in rec_u])
     order = np.argsort(s, kind="stable")
     r = np.exp(s[order])
     p = np.sqrt(np.maximum(u[order], 0.0))
-    force = float(model.march_full(co, np.array([m]))[2][0] * -1.0)
+    ys = model.march_full(co, np.array([m]))
+    model.check_solution(hv, ys[0])
+    force = float(ys[2][0] * model.sign)
     bounds = sorted({seg_r for r_in, r_out, _ in geom.segments() for seg_r in (r_in, r_out)})
     return FilmSolution(
         gap_m=h,
@@ -897,19 +1289,20 @@ def linearised_dynamic_stiffness(
     # rows: 0 u (real, broadcast), 1 du particular, 2 dM*RT particular, 3 du homogeneous,
     # 4 dM*RT homogeneous, 5/6 force integrals of particular/homogeneous.
     st = np.zeros((7, nf), dtype=complex)
-    st[0] = model.u_out
+    st[0] = model.u_start
     st[4] = model.rt  # unit dM (kg/s) in the homogeneous solution
     k = model.k
     pi = math.pi
-    km = k * float(m)
+    floor = model.floor
 
-    def make_rhs(c):
+    def make_rhs(c, mm):
         inv_a, aha, cb, cbh, heff = (float(v[0]) for v in c)
+        km = k * float(mm[0])
 
         def rhs(s, y):
             e2 = np.exp(2.0 * s)
             d = np.empty_like(y)
-            sq = np.sqrt(y[0].real)
+            sq = np.sqrt(np.maximum(y[0].real, floor * floor))
             i2sq = 0.5 / sq
             cbe = cb * e2
             fu = (km - cbe * sq) * inv_a
@@ -924,10 +1317,45 @@ def linearised_dynamic_stiffness(
 
         return rhs
 
-    st = model.integrate(co, np.array([float(m)]), st, make_rhs)
+    def make_stage(c, mm):
+        # rows (1, 2) and (3, 4) are coupled pairs, solved together (2 x 2, by elimination)
+        inv_a, aha, cb, cbh, heff = (float(v[0]) for v in c)
+        km = k * float(mm[0])
+
+        def stage(s, base, hg):
+            e2 = math.exp(2.0 * s)
+            cbe = cb * e2
+            yy = np.empty_like(base)
+            ff = np.empty_like(base)
+            sq, fu = _implicit_p(base[0].real, hg, km * inv_a, cbe * inv_a, floor)
+            yy[0] = sq  # row 0 is p here
+            i2sq = 0.5 / sq
+            ff[0] = (sq - base[0].real) / hg
+            lam_u = -cbe * i2sq * inv_a
+            alpha = _TWO_PI * e2 * lam * heff * i2sq
+            det = 1.0 - hg * lam_u - hg * hg * inv_a * alpha / pi
+            src1 = -cbh * e2 * sq * inv_a - aha * fu
+            beta = _TWO_PI * e2 * lam * sq
+            yy[1] = (base[1] + hg * src1 + hg * inv_a / pi * (base[2] + hg * beta)) / det
+            ff[2] = alpha * yy[1] + beta
+            yy[2] = base[2] + hg * ff[2]
+            ff[1] = yy[2] * inv_a / pi + src1 + lam_u * yy[1]
+            yy[3] = (base[3] + hg * inv_a / pi * base[4]) / det
+            ff[4] = alpha * yy[3]
+            yy[4] = base[4] + hg * ff[4]
+            ff[3] = yy[4] * inv_a / pi + lam_u * yy[3]
+            ff[5] = _TWO_PI * e2 * yy[1] * i2sq
+            ff[6] = _TWO_PI * e2 * yy[3] * i2sq
+            yy[5] = base[5] + hg * ff[5]
+            yy[6] = base[6] + hg * ff[6]
+            return yy, ff
+
+        return stage
+
+    st = model.integrate(co, np.array([float(m)]), st, make_rhs, make_stage)
     with np.errstate(all="ignore"):
         kappa = -st[1] / st[3]
-        dfdh = -(st[5] + kappa * st[6])  # int_{s1}^{s2}
+        dfdh = model.sign * (st[5] + kappa * st[6])  # int_{s1}^{s2}
         # the homogeneous solution grows like exp(sqrt(squeeze number)); where the two terms
         # cancel to less than ~1e-6 of their size the shooting has lost its accuracy
         size = np.abs(st[5]) + np.abs(kappa * st[6])
