@@ -29,17 +29,24 @@ def _f(x: float) -> float:
     return float(x) if math.isfinite(x) else float("nan")
 
 
+def _nanmax(x: np.ndarray, default: float = 0.0) -> float:
+    x = np.asarray(x, np.float64)
+    x = x[np.isfinite(x)]
+    return float(x.max()) if x.size else default
+
+
 def gap_prediction(mon: SealMonitor, out: MonitorOutput) -> dict[str, Any]:
-    """seal_monitor_msgs/GapPrediction for one processed axial block."""
+    """seal_monitor_msgs/GapPrediction for one axial input block (processed, rejected or
+    shed: gap_m is NaN where nothing was predicted, samples_rejected says how many)."""
     res = out.result
     model = mon.twin.cc
-    if res is not None:
+    if res is not None and res.face_contact.size:
         face = res.face_contact
         nface = face.size
         cf = res.contact_force_n
         iface = res.interface_contact.any(axis=0)
         ring_z = res.ring_z_m[-1] if res.ring_z_m.shape[0] else np.zeros(model.n_rings)
-        sep = float(np.max(res.stator_separation_m)) if res.stator_separation_m.size else 0.0
+        sep = _nanmax(res.stator_separation_m)
     else:
         face = np.zeros(0, bool)
         nface = 0
@@ -49,7 +56,6 @@ def gap_prediction(mon: SealMonitor, out: MonitorOutput) -> dict[str, Any]:
         sep = 0.0
     three = mon.spec.model_type == "three_mass"
     lift = out.liftoff_m if three else np.zeros(0)
-    lf = lift[np.isfinite(lift)]
     return {
         "header": header(out.stamp_s, out.frame_id),
         "seal_id": mon.config.seal_id,
@@ -61,11 +67,11 @@ def gap_prediction(mon: SealMonitor, out: MonitorOutput) -> dict[str, Any]:
         "gap_mean_m": _f(out.gap_mean_m),
         "gap_equilibrium_m": float(mon.equilibrium_gap_m),
         "rotor_ring_liftoff_m": np.asarray(lift, np.float64),
-        "rotor_ring_liftoff_max_m": float(lf.max()) if lf.size else 0.0,
+        "rotor_ring_liftoff_max_m": _nanmax(lift),
         "stator_ring_separation_max_m": sep,
         "face_contact": bool(face.any()) if nface else False,
         "face_contact_fraction": float(face.mean()) if nface else 0.0,
-        "contact_force_max_n": float(cf.max()) if cf.size else 0.0,
+        "contact_force_max_n": _nanmax(cf),
         "interface_names": list(model.interface_names),
         "interface_contact": [bool(b) for b in iface],
         "ring_names": list(model.ring_names),
@@ -110,42 +116,90 @@ def alarm_state(st: StandingAlarms) -> dict[str, Any]:
 
 OK, WARN, ERROR, STALE = 0, 1, 2, 3
 
+#: Per-channel keys of /diagnostics, in this order (all plain numbers, booleans or text).
+CHANNEL_KEYS = (
+    "samples_received", "samples_processed", "samples_rejected", "samples_queued",
+    "samples_missing", "samples_invalid", "samples_duplicate", "samples_block_rejected",
+    "samples_shed", "samples_model_fault", "samples_disabled", "samples_rejected_window",
+    "accounted", "blocks", "blocks_rejected", "sample_rate_hz", "measured_sample_rate_hz",
+    "nominal_sample_rate_hz", "block_rate_hz", "nominal_block_rate_hz", "age_s", "stale",
+    "flatlined", "rate_changes", "time_jumps_back", "time_jumps_forward", "first_stamp_s",
+    "last_stamp_s", "last_problem",
+)
 
-def diagnostics(mon: SealMonitor, t_s: float, node_name: str = "seal_monitor"
+
+def _rate_problem(c: dict[str, Any]) -> str:
+    nom = c.get("nominal_sample_rate_hz") or 0.0
+    fs = c.get("sample_rate_hz", math.nan)
+    if nom > 0 and math.isfinite(fs) and abs(fs - nom) > 0.01 * nom:
+        return f"sample rate {fs:g} Hz, configured {nom:g} Hz"
+    nb = c.get("nominal_block_rate_hz") or 0.0
+    br = c.get("block_rate_hz", math.nan)
+    if nb > 0 and math.isfinite(br) and abs(br - nb) > 0.2 * nb:
+        return f"block rate {br:.3g} Hz, configured {nb:g} Hz"
+    return ""
+
+
+def diagnostics(mon: SealMonitor, t_s: float, node_name: str = "seal_monitor",
+                extra: dict[str, Any] | None = None, reset_window: bool = False
                 ) -> dict[str, Any]:
     """diagnostic_msgs/DiagnosticArray: a status per input channel and one for the twin,
-    hardware_id = seal_id, numbers as plain key/values."""
-    d = mon.diagnostics()
+    hardware_id = seal_id, numbers as plain key/values (``extra`` goes into the twin's).
+    ``reset_window`` starts a new window for the windowed values (once per period)."""
+    d = mon.diagnostics(reset_window=reset_window)
     sid = mon.config.seal_id
     statuses = []
     for ch in ("axial", "angle"):
         c = d[ch]
-        if c["stale"] or c["flatlined"]:
-            level, msg = (ERROR if ch == "axial" else WARN), c["last_problem"] or "stale"
+        rate = _rate_problem(c)
+        if ch == "angle" and not c.get("enabled", True):
+            level, msg = OK, "angle input disabled (use_angle false): twin runs axial-only"
+        elif c["stale"] or c["flatlined"]:
+            level = ERROR if ch == "axial" else WARN
+            msg = c["last_problem"] or "stale"
+            if ch == "angle":
+                msg += ": twin runs axial-only"
         elif c["samples_received"] == 0:
             if ch == "angle":
                 level, msg = OK, "no angle input: twin runs axial-only"
+            elif d["angle"]["samples_received"]:
+                level, msg = ERROR, "no axial data while the angle stream flows"
             else:
                 level, msg = STALE, "no data received yet"
-        elif c["samples_rejected"] and c["last_problem"]:
+        elif c.get("samples_rejected_window") and c["last_problem"]:
             level, msg = WARN, c["last_problem"]
+        elif rate:
+            level, msg = WARN, rate
         else:
             level, msg = OK, "OK"
         statuses.append({
             "level": bytes([level]), "name": f"{node_name}: {ch} input", "message": msg,
-            "hardware_id": sid, "values": _kv(c),
+            "hardware_id": sid, "values": _kv({k: c.get(k, math.nan) for k in CHANNEL_KEYS}
+                                              | ({"skew_s": c.get("skew_s", math.nan)}
+                                                 if ch == "angle" else {})),
         })
     tw = d["twin"]
     level = OK
     msg = f"{tw['mode']}, {tw['model']}"
-    if tw["model_faults"]:
-        level, msg = WARN, f"{msg}; {tw['model_faults']} model faults"
-    if mon.notes:
-        msg = f"{msg}; last: {mon.notes[-1]}"
+    reasons = mon.fault_reasons()
+    if mon.alarms.is_active("MODEL_FAULT.DANGER") or "MODEL_FAULT.DANGER" in reasons:
+        level, msg = ERROR, f"{msg}; model fault: the twin could not advance"
+    if tw["load_shedding"]:
+        level = max(level, WARN)
+        msg = f"{msg}; load shedding: {tw['samples_shed_window']} samples shed"
+    if tw["reinitialisations_window"]:
+        level = max(level, WARN)
+        msg = f"{msg}; re-initialised: {tw['last_reinit_reason']}"
+    if extra and extra.get("state_file_error"):
+        level = max(level, WARN)
+        msg = f"{msg}; {extra['state_file_error']} (alarms would not survive a restart)"
     st = mon.alarms.standing()
     tvals = dict(tw)
     tvals["standing_alarms"] = len(st.alarms)
     tvals["first_out"] = st.first_out_id
+    tvals["fault_reasons"] = "; ".join(f"{k}: {','.join(v)}" for k, v in reasons.items())
+    if extra:
+        tvals.update(extra)
     statuses.append({"level": bytes([level]), "name": f"{node_name}: twin", "message": msg,
                      "hardware_id": sid, "values": _kv(tvals)})
     return {"header": header(t_s), "status": statuses}
@@ -154,10 +208,10 @@ def diagnostics(mon: SealMonitor, t_s: float, node_name: str = "seal_monitor"
 def _kv(d: dict[str, Any]) -> list[dict[str, str]]:
     out = []
     for k, v in d.items():
-        if isinstance(v, bool):
+        if isinstance(v, (bool, np.bool_)):
             s = "true" if v else "false"
-        elif isinstance(v, float):
-            s = f"{v:.9g}"
+        elif isinstance(v, (float, np.floating)):
+            s = f"{float(v):.9g}"
         else:
             s = str(v)
         out.append({"key": k, "value": s})

@@ -237,6 +237,9 @@ def _one_spectrum(ax: Any, s: Spectrum) -> None:
         ax.annotate(f"{pk.name}\n~{amp:.3g} {unit}", (pk.freq_hz, y),
                     textcoords="offset points", xytext=(8, 4 - 14 * (j % 2)), fontsize=8,
                     color="#8c1010")
+    if not s.peaks:
+        ax.text(0.98, 0.92, "broadband only: no line above 10x the noise floor", ha="right",
+                va="top", transform=ax.transAxes, fontsize=9, color="#555555")
     ax.set_xlabel("frequency [Hz]")
     ax.set_ylabel(f"{s.channel} PSD [{unit}^2/Hz]")
     ax.grid(True, which="both", alpha=0.25)
@@ -406,7 +409,7 @@ def write_report(r: AnalysisResult, out_dir: str | os.PathLike[str]) -> list[Pat
         lines += ["## Scenario stored in the bag", "", "```", _scenario_text(r.scenario),
                   "```", ""]
     p = d / "report.md"
-    p.write_text("\n".join(lines), encoding="utf-8")
+    p.write_text("\n".join(lines).rstrip() + "\n", encoding="utf-8")
     files.append(p)
     return files
 

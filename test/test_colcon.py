@@ -59,6 +59,16 @@ def workspace(tmp_path_factory: pytest.TempPathFactory, venv_bin: Path) -> Path:
             for p in sorted((ws / "log" / "latest_build").glob("*/stdout_stderr.log"))
         )
         pytest.fail(f"colcon build failed ({res.returncode}):\n{res.stdout}\n{res.stderr}{logs}")
+    # as a deployment's set-up does: compile the installed copy's numba kernels into its cache
+    warm = subprocess.run(
+        _sourced(ws, venv_bin, "python -m seal_monitor.physics.warmup"),
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+    if warm.returncode != 0:
+        pytest.fail(f"engine warm-up of the colcon install failed:\n{warm.stderr}")
     return ws
 
 

@@ -1,20 +1,308 @@
-"""``seal-monitor demo``: placeholder until its issue lands."""
+"""``seal-monitor demo``: the shipped N370 bags replayed over DDS into the live node."""
 
 from __future__ import annotations
 
 import argparse
+import math
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from collections import Counter
+from pathlib import Path
+from typing import Any
 
-from seal_monitor.commands._placeholder import not_implemented
+HELP = """Run the live digital-twin node on the shipped bags, end to end over DDS.
 
-HELP = """Replay a shipped bag into the live node and print predicted gap and alarms.
+For each of two N370 bags (bags/n370_healthy, then bags/n370_separation_800hz: 800 Hz 150 um
+axial, the paper's rotor ring separation case) the demo starts `seal-monitor node` as its own
+process (preset n370, use_sim_time:=true), replays the bag into it with `seal-monitor replay
+--clock --wait-subscribers 1`, and prints what the node publishes as it arrives: one line per
+second of measurement time with the predicted gap statistics, one line per alarm event. The
+node is restarted between the two bags (each bag starts at the same stamps, and a fresh node
+shows each case on its own). It ends with a summary: blocks, samples, alarms by kind, gap
+range. Everything runs on an isolated ROS domain (localhost only); no input is read.
 
-Not implemented in this build yet."""
+exit status: 0 done; 1 a step failed (the message says which; node log tail printed)."""
+
+PROG = "seal-monitor demo"
+BAGS = ("n370_healthy", "n370_separation_800hz")
+PRESET = "n370"
+NODE_START_TIMEOUT_S = 90.0
+NO_PROGRESS_TIMEOUT_S = 120.0
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """No options yet."""
+    """Options of ``seal-monitor demo``."""
+    parser.add_argument("--bags-dir", metavar="DIR", default=None,
+                        help="folder holding the shipped bags (default: the repository's bags/)")
+    parser.add_argument("--rate", type=float, default=1.0, metavar="R",
+                        help="replay rate (default 1: real time)")
+
+
+class DemoError(RuntimeError):
+    """A step of the demo failed; the message says which."""
+
+
+def _default_bags_dir() -> Path:
+    return Path(__file__).resolve().parents[2] / "bags"
+
+
+def _out(text: str) -> None:
+    print(text, flush=True)
+
+
+def _um(x: float) -> str:
+    return "-" if not math.isfinite(x) else f"{x * 1e6:.3f} um"
+
+
+class _Watch:
+    """The demo's own subscriber: gap statistics per second, alarm events as they come."""
+
+    def __init__(self, node: Any, t0_s: float) -> None:
+        from rclpy.qos import (  # noqa: PLC0415
+            DurabilityPolicy,
+            HistoryPolicy,
+            QoSProfile,
+            ReliabilityPolicy,
+        )
+        from seal_monitor_msgs.msg import GapPrediction, SealAlarm  # noqa: PLC0415
+
+        self.t0 = t0_s
+        self.blocks = 0
+        self.samples = 0
+        self.gap_min = math.inf
+        self.gap_max = -math.inf
+        self.alarms: Counter[str] = Counter()
+        self.events: list[str] = []
+        self._sec: int | None = None
+        self._acc = [math.inf, -math.inf, 0.0, 0, 0]  # min, max, sum, n, blocks
+        deep = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST,
+                          reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.VOLATILE)
+        self.subs = [node.create_subscription(GapPrediction, "/seal/gap", self._on_gap, deep),
+                     node.create_subscription(SealAlarm, "/seal/alarms", self._on_alarm, deep)]
+        self.last_rx = time.monotonic()
+
+    @staticmethod
+    def _t(stamp: Any) -> float:
+        return stamp.sec + stamp.nanosec * 1e-9
+
+    def _flush_second(self) -> None:
+        if self._sec is None or self._acc[4] == 0:
+            return
+        mn, mx, sm, n, nb = self._acc
+        if n:
+            _out(f"  t={self._sec:3d}-{self._sec + 1:<3d}s  gap min {_um(mn)}  mean "
+                 f"{_um(sm / n)}  max {_um(mx)}  ({nb} blocks)")
+        else:
+            _out(f"  t={self._sec:3d}-{self._sec + 1:<3d}s  no gap predicted ({nb} blocks)")
+        self._acc = [math.inf, -math.inf, 0.0, 0, 0]
+
+    def _on_gap(self, msg: Any) -> None:
+        import numpy as np  # noqa: PLC0415
+
+        self.last_rx = time.monotonic()
+        g = np.frombuffer(msg.gap_m, np.float64) if not isinstance(msg.gap_m, list) \
+            else np.asarray(msg.gap_m, float)
+        self.blocks += 1
+        self.samples += g.size
+        sec = int(math.floor(self._t(msg.header.stamp) - self.t0 + 1e-9))
+        if self._sec is not None and sec != self._sec:
+            self._flush_second()
+        self._sec = sec
+        f = g[np.isfinite(g)]
+        if f.size:
+            a = self._acc
+            a[0] = min(a[0], float(f.min()))
+            a[1] = max(a[1], float(f.max()))
+            a[2] += float(f.sum())
+            a[3] += int(f.size)
+            self.gap_min = min(self.gap_min, float(f.min()))
+            self.gap_max = max(self.gap_max, float(f.max()))
+        self._acc[4] += 1
+
+    def _on_alarm(self, msg: Any) -> None:
+        from seal_monitor.alarms import AlarmKind, AlarmLevel  # noqa: PLC0415
+
+        self.last_rx = time.monotonic()
+        kind = AlarmKind(msg.kind).name
+        level = AlarmLevel(msg.level).name
+        what = "RAISED " if msg.active else "CLEARED"
+        if msg.active:
+            self.alarms[f"{kind} {level}"] += 1
+        t = self._t(msg.header.stamp) - self.t0
+        line = (f"  ALARM {what} t={t:.4f} s  {kind} {level}  value "
+                f"{msg.value:.4g} {msg.unit}".rstrip() + f"  ({msg.text})")
+        self.events.append(line)
+        _out(line)
+
+    def finish(self) -> None:
+        self._flush_second()
+
+
+def _wait(cond: Any, timeout_s: float, node: Any, executor: Any, what: str,
+          alive: Any = None) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not cond():
+        if alive is not None and not alive():
+            raise DemoError(f"{what}: the process ended")
+        if time.monotonic() > deadline:
+            raise DemoError(f"{what}: not done after {timeout_s:g} s")
+        executor.spin_once(timeout_sec=0.05)
+
+
+def _tail(path: Path, n: int = 15) -> str:
+    try:
+        return "\n".join(path.read_text(errors="replace").splitlines()[-n:])
+    except OSError:
+        return "(no log)"
+
+
+def _stop(proc: subprocess.Popen) -> int:
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    return int(proc.returncode)
+
+
+def _one_bag(bag: Path, env: dict[str, str], tmp: Path, node: Any, executor: Any,
+             rate: float) -> dict[str, Any]:
+    from seal_monitor.bagio import BagSource  # noqa: PLC0415
+
+    with BagSource(bag) as src:
+        desc = src.describe()
+        axial = src.check_topics(["rotor/axial_displacement"], msgtype="Waveform")[0]
+        blocks = src.topics[axial].count or 0
+        scenario = desc.scenario
+    t0 = scenario.t0_s if scenario is not None else (desc.start_ns or 0) / 1e9
+    _out(f"\n== {bag.name}: {scenario.description if scenario else ''}")
+    _out(f"   {blocks} blocks on {axial}; starting the node (preset {PRESET}, sim time)")
+    node_log = tmp / f"node_{bag.name}.log"
+    py = sys.executable
+    with open(node_log, "w") as logf:
+        proc = subprocess.Popen(
+            [py, "-m", "seal_monitor.cli", "node", "--ros-args", "-p", f"preset:={PRESET}",
+             "-p", "use_sim_time:=true", "-p", "qos.depth:=2000", "-p", "seal_id:=demo",
+             # a fresh alarm state for each bag (no state file carried over), and no load
+             # shedding: the separation case is computed slower than real time, the node
+             # works through its queue instead of dropping blocks, each axial block waiting
+             # for its angle block however far behind it runs (as analyze does)
+             "-p", "state_file:=none", "-p", "max_latency_s:=3600.0",
+             "-p", "channel_skew_s:=10.0"],
+            env=env, stdin=subprocess.DEVNULL, stdout=logf, stderr=subprocess.STDOUT)
+    watch = _Watch(node, t0)
+    replay_proc = None
+    try:
+        _wait(lambda: node.count_publishers("/seal/gap") >= 1
+              and node.count_subscribers("/rotor/axial_displacement") >= 1
+              and all(s.get_publisher_count() >= 1 for s in watch.subs[:1]),
+              NODE_START_TIMEOUT_S, node, executor, "starting the node",
+              alive=lambda: proc.poll() is None)
+        _out("   node up; replaying with /clock")
+        replay_proc = subprocess.Popen(
+            [py, "-m", "seal_monitor.cli", "replay", str(bag), "--clock", "--rate", str(rate),
+             "--wait-subscribers", "1", "--wait-timeout", "60", "--quiet"],
+            env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT, text=True)
+        deadline_rx = time.monotonic() + NO_PROGRESS_TIMEOUT_S
+        while watch.blocks < blocks:
+            executor.spin_once(timeout_sec=0.05)
+            if proc.poll() is not None:
+                raise DemoError(f"the node ended (status {proc.returncode}) after "
+                                f"{watch.blocks} of {blocks} blocks")
+            if replay_proc.poll() not in (None, 0):
+                said = replay_proc.stdout.read().strip() if replay_proc.stdout else ""
+                raise DemoError(f"replay failed (status {replay_proc.returncode}): {said}")
+            if watch.last_rx > deadline_rx - NO_PROGRESS_TIMEOUT_S:
+                deadline_rx = watch.last_rx + NO_PROGRESS_TIMEOUT_S
+            if time.monotonic() > deadline_rx:
+                raise DemoError(f"no output from the node for {NO_PROGRESS_TIMEOUT_S:g} s "
+                                f"({watch.blocks} of {blocks} blocks)")
+        end = time.monotonic() + 1.0  # late alarm events of the last block
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.05)
+        watch.finish()
+        out, _ = replay_proc.communicate(timeout=30)
+        summary = [ln for ln in out.splitlines() if ln.startswith("replay ")]
+        if summary:
+            _out(f"   {summary[-1]}")
+    except BaseException:
+        watch.finish()
+        if replay_proc is not None and replay_proc.poll() is None:
+            replay_proc.kill()
+            replay_proc.wait()
+        _stop(proc)
+        sys.stderr.write(f"{PROG}: node log ({node_log}):\n{_tail(node_log)}\n")
+        raise
+    finally:
+        for s in watch.subs:
+            node.destroy_subscription(s)
+    rc = _stop(proc)
+    if rc != 0:
+        raise DemoError(f"the node exited with status {rc}:\n{_tail(node_log)}")
+    return {"bag": bag.name, "blocks": watch.blocks, "samples": watch.samples,
+            "alarms": dict(watch.alarms), "gap_min": watch.gap_min, "gap_max": watch.gap_max}
 
 
 def run(args: argparse.Namespace) -> int:
-    """Not implemented yet: says so and returns 2."""
-    return not_implemented("demo")
+    """Run the demo; returns the exit status."""
+    bags_dir = Path(args.bags_dir) if args.bags_dir else _default_bags_dir()
+    bags = [bags_dir / b for b in BAGS]
+    missing = [str(b) for b in bags if not b.exists()]
+    if missing:
+        print(f"{PROG}: error: missing bag(s) {', '.join(missing)}; regenerate them with "
+              f"`python scripts/make_bags.py`", file=sys.stderr)
+        return 1
+    if not args.rate > 0:
+        print(f"{PROG}: error: --rate must be > 0", file=sys.stderr)
+        return 2
+    from seal_monitor.ros.env import claim_domain_id, isolated_dds_env  # noqa: PLC0415
+
+    tmp = Path(tempfile.mkdtemp(prefix="seal_monitor_demo_"))
+    claim = claim_domain_id()
+    env = isolated_dds_env(claim.domain_id, tmp / "ros_log")
+    for name in list(os.environ):
+        if name not in env:
+            del os.environ[name]
+    os.environ.update(env)
+    _out(f"seal-monitor demo: ROS domain {claim.domain_id} (localhost only), logs in {tmp} "
+         "(kept only if the demo fails)")
+    import rclpy  # noqa: PLC0415
+    from rclpy.executors import SingleThreadedExecutor  # noqa: PLC0415
+
+    context = rclpy.Context()
+    rclpy.init(args=["seal_monitor_demo"], context=context)
+    node = rclpy.create_node("seal_monitor_demo", context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    results = []
+    t_start = time.monotonic()
+    try:
+        for bag in bags:
+            results.append(_one_bag(bag, env, tmp, node, executor, args.rate))
+    except DemoError as err:
+        print(f"{PROG}: error: {err}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return 130
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+        claim.release()
+    shutil.rmtree(tmp, ignore_errors=True)
+    _out(f"\n== summary ({time.monotonic() - t_start:.1f} s)")
+    for r in results:
+        alarms = ", ".join(f"{k} x{v}" for k, v in sorted(r["alarms"].items())) or "none"
+        _out(f"  {r['bag']:<24} {r['blocks']:4d} blocks, {r['samples']:6d} samples, gap "
+             f"{_um(r['gap_min'])} .. {_um(r['gap_max'])}; alarms: {alarms}")
+    return 0

@@ -24,7 +24,9 @@ positive when it pushes the two bodies apart (compressive), its moment m [N m] l
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 # Element types.
 LINEAR = 0  # spring + viscous damper, axial and tilt (springs, O-ring elasticity)
@@ -79,29 +81,55 @@ GT_X = 4.0
 N_RQ = 3
 N_TQ = 16
 
+@intrinsic
+def _bw(typingctx, arr):
+    """A borrowed view of an array: same data, shape and strides, no memory-info pointer,
+    so the compiled code's reference counting on it is a null test instead of an atomic
+    operation. Only for arrays owned by the caller for the whole call (arguments from
+    Python): advance_samples borrows everything it is given once, at the top."""
+    if not isinstance(arr, types.Array):
+        return None
+
+    def codegen(context, builder, sig, args):
+        aty = sig.args[0]
+        src = context.make_array(aty)(context, builder, value=args[0])
+        dst = context.make_array(aty)(context, builder)
+        dst.meminfo = cgutils.get_null_value(dst.meminfo.type)
+        dst.parent = cgutils.get_null_value(dst.parent.type)
+        dst.nitems = src.nitems
+        dst.itemsize = src.itemsize
+        dst.data = src.data
+        dst.shape = src.shape
+        dst.strides = src.strides
+        return dst._getvalue()
+
+    return arr(arr), codegen
+
+
 STATUS_OK = 0
 STATUS_STEP_UNDERFLOW = 1
 STATUS_NONFINITE = 2
 STATUS_TOO_MANY_STEPS = 3
 
 
-@njit(cache=True)
-def _table_eval(tab_y, tab_dy, x0, dx, n, q, x):
-    """Cubic Hermite in x = ln h of quantity q; returns (y, dy/dx). Linear beyond the ends."""
+@njit(cache=True, error_model="numpy", inline="always")
+def _table_eval(tab_y, tab_dy, it, x0, dx, n, q, x):
+    """Cubic Hermite in x = ln h of quantity q of table it; returns (y, dy/dx). Linear beyond
+    the ends. (Indexes the 3-D table arrays directly: no array views in the hot loop.)"""
     u = (x - x0) / dx
     if u <= 0.0:
-        return tab_y[q, 0] + tab_dy[q, 0] * (x - x0), tab_dy[q, 0]
+        return tab_y[it, q, 0] + tab_dy[it, q, 0] * (x - x0), tab_dy[it, q, 0]
     if u >= n - 1:
         xe = x0 + (n - 1) * dx
-        return tab_y[q, n - 1] + tab_dy[q, n - 1] * (x - xe), tab_dy[q, n - 1]
+        return tab_y[it, q, n - 1] + tab_dy[it, q, n - 1] * (x - xe), tab_dy[it, q, n - 1]
     i = int(u)
     if i > n - 2:
         i = n - 2
     t = u - i
-    y0 = tab_y[q, i]
-    y1 = tab_y[q, i + 1]
-    m0 = tab_dy[q, i] * dx
-    m1 = tab_dy[q, i + 1] * dx
+    y0 = tab_y[it, q, i]
+    y1 = tab_y[it, q, i + 1]
+    m0 = tab_dy[it, q, i] * dx
+    m1 = tab_dy[it, q, i + 1] * dx
     t2 = t * t
     t3 = t2 * t
     h00 = 2 * t3 - 3 * t2 + 1
@@ -117,16 +145,21 @@ def _table_eval(tab_y, tab_dy, x0, dx, n, q, x):
     return val, der
 
 
-@njit(cache=True)
-def _film_coeff(tab_y, tab_dy, x0, dx, n, q, h):
-    """exp of tabulated ln-quantity q at gap h, and its derivative with respect to h."""
+@njit(cache=True, error_model="numpy", inline="always")
+def _film3(tab_y, tab_dy, it, x0, dx, n, h):
+    """F_s, dF_s/dh, K_inf - K_s, its derivative, tau and dtau/dh at gap h from film table it
+    (exp of the tabulated logarithms)."""
     x = np.log(h)
-    lv, ld = _table_eval(tab_y, tab_dy, x0, dx, n, q, x)
-    v = np.exp(lv)
-    return v, v * ld / h
+    l0, d0 = _table_eval(tab_y, tab_dy, it, x0, dx, n, 0, x)
+    l1, d1 = _table_eval(tab_y, tab_dy, it, x0, dx, n, 1, x)
+    l2, d2 = _table_eval(tab_y, tab_dy, it, x0, dx, n, 2, x)
+    v0 = np.exp(l0)
+    v1 = np.exp(l1)
+    v2 = np.exp(l2)
+    return v0, v0 * d0 / h, v1, v1 * d1 / h, v2, v2 * d2 / h
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", inline="always")
 def _asperity(h, b, ro, ri, sig, ke, out):
     """Greenwood-Tripp asperity contact integrated over the face.
 
@@ -179,7 +212,7 @@ def _asperity(h, b, ro, ri, sig, ke, out):
     return any_c
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", inline="always")
 def _body_index(nr, b):
     """State indices (z, v, a, w) of body b; -1 where the body is kinematic or fixed."""
     if b == 0:
@@ -190,7 +223,7 @@ def _body_index(nr, b):
     return 2 + i, 2 + nr + i, 2 + 2 * nr + i, 2 + 3 * nr + i
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", inline="always")
 def _kin(y, nr, b, slope_z, slope_a):
     """Position, velocity, tilt and tilt rate of body b."""
     if b == 0:
@@ -201,18 +234,15 @@ def _kin(y, nr, b, slope_z, slope_a):
     return y[2 + i], y[2 + nr + i], y[2 + 2 * nr + i], y[2 + 3 * nr + i]
 
 
-@njit(cache=True)
-def eval_model(
+@njit(cache=True, error_model="numpy")
+def _eval(
     y, slope_z, slope_a, modes, want_jac, dy, jac,
     nr, mass, inertia, p_force, p_moment,
     etype, eiface, epar, eq0, etab,
     tab_y, tab_dy, tab_x0, tab_dx, tab_n,
-    use_tilt, elem_f, elem_m,
+    use_tilt, elem_f, elem_m, lp, asp,
 ):
-    """Right-hand side dy = f(y) and, if want_jac, its Jacobian (n x n) for fixed modes.
-
-    elem_f / elem_m receive each element's force [N] and moment [N m].
-    """
+    """eval_model with caller-supplied scratch lp (4 x 6) and asp (6): no allocation."""
     n = y.shape[0]
     for j in range(n):
         dy[j] = 0.0
@@ -233,8 +263,6 @@ def eval_model(
             if use_tilt:
                 jac[2 + 2 * nr + i, 2 + 3 * nr + i] = 1.0
     # local partials of (f, m, q0dot, q1dot) w.r.t. (c, cd, b, bd, q0, q1)
-    lp = np.zeros((4, 6))
-    asp = np.zeros(6)
     ne = etype.shape[0]
     for e in range(ne):
         k = eiface[e]
@@ -253,48 +281,46 @@ def eval_model(
                 for s_ in range(6):
                     lp[r_, s_] = 0.0
         t = etype[e]
-        par = epar[e]
         q = eq0[e]
         if t == LINEAR:
-            f = par[P_S] + par[P_K] * c + par[P_D] * cd
-            m = par[P_KA] * b + par[P_DA] * bd
+            f = epar[e, P_S] + epar[e, P_K] * c + epar[e, P_D] * cd
+            m = epar[e, P_KA] * b + epar[e, P_DA] * bd
             if want_jac:
-                lp[0, 0] = par[P_K]
-                lp[0, 1] = par[P_D]
-                lp[1, 2] = par[P_KA]
-                lp[1, 3] = par[P_DA]
+                lp[0, 0] = epar[e, P_K]
+                lp[0, 1] = epar[e, P_D]
+                lp[1, 2] = epar[e, P_KA]
+                lp[1, 3] = epar[e, P_DA]
         elif t == FRICTION:
             s = y[q]
             md = modes[e]
             if md == 0:
-                f = par[P_KB] * (c - s)
+                f = epar[e, P_KB] * (c - s)
                 if want_jac:
-                    lp[0, 0] = par[P_KB]
-                    lp[0, 4] = -par[P_KB]
+                    lp[0, 0] = epar[e, P_KB]
+                    lp[0, 4] = -epar[e, P_KB]
             else:
-                f = md * par[P_R]
+                f = md * epar[e, P_R]
                 qd0 = cd
                 if want_jac:
                     lp[2, 1] = 1.0
         elif t == CONTACT:
             if modes[e] == 1:
-                side = par[P_SIDE]
-                p = side * c + par[P_OFF]
+                side = epar[e, P_SIDE]
+                p = side * c + epar[e, P_OFF]
                 pd = side * cd
-                f = side * p * (par[P_KC] + par[P_CHI] * pd)
+                f = side * p * (epar[e, P_KC] + epar[e, P_CHI] * pd)
                 if want_jac:
-                    lp[0, 0] = par[P_KC] + par[P_CHI] * pd
-                    lp[0, 1] = par[P_CHI] * p
+                    lp[0, 0] = epar[e, P_KC] + epar[e, P_CHI] * pd
+                    lp[0, 1] = epar[e, P_CHI] * p
         elif t == GAS_FILM:
             it = etab[e]
             nt = tab_n[it]
-            h = par[P_H0] - c
-            hf = par[P_HFLOOR]
+            h = epar[e, P_H0] - c
+            hf = epar[e, P_HFLOOR]
             hc = h if h > hf else hf
             dh_dc = -1.0 if h > hf else 0.0
-            fs, dfs = _film_coeff(tab_y[it], tab_dy[it], tab_x0[it], tab_dx[it], nt, 0, hc)
-            dk, ddk = _film_coeff(tab_y[it], tab_dy[it], tab_x0[it], tab_dx[it], nt, 1, hc)
-            tau, dtau = _film_coeff(tab_y[it], tab_dy[it], tab_x0[it], tab_dx[it], nt, 2, hc)
+            fs, dfs, dk, ddk, tau, dtau = _film3(tab_y, tab_dy, it, tab_x0[it], tab_dx[it],
+                                                 nt, hc)
             g = y[q]
             f = fs + g
             qd0 = dk * cd - g / tau
@@ -306,15 +332,15 @@ def eval_model(
                 lp[2, 4] = -1.0 / tau
             if use_tilt:
                 ga = y[q + 1]
-                m = par[P_KAS] * b + ga
-                qd1 = par[P_DKA] * bd - ga / par[P_TAUA]
+                m = epar[e, P_KAS] * b + ga
+                qd1 = epar[e, P_DKA] * bd - ga / epar[e, P_TAUA]
                 if want_jac:
-                    lp[1, 2] = par[P_KAS]
+                    lp[1, 2] = epar[e, P_KAS]
                     lp[1, 5] = 1.0
-                    lp[3, 3] = par[P_DKA]
-                    lp[3, 5] = -1.0 / par[P_TAUA]
+                    lp[3, 3] = epar[e, P_DKA]
+                    lp[3, 5] = -1.0 / epar[e, P_TAUA]
             bt = b if use_tilt else 0.0
-            if _asperity(h, bt, par[P_RO], par[P_RI], par[P_SIG], par[P_KE], asp):
+            if _asperity(h, bt, epar[e, P_RO], epar[e, P_RI], epar[e, P_SIG], epar[e, P_KE], asp):
                 f += asp[0]
                 if want_jac:
                     lp[0, 0] += -asp[2]
@@ -326,19 +352,19 @@ def eval_model(
                         lp[1, 0] += -asp[4]
                         lp[1, 2] += asp[5]
         elif t == LIQUID_FILM:
-            href = par[P_LHREF]
+            href = epar[e, P_LHREF]
             h = href - c
-            hmin = par[P_LHMIN]
+            hmin = epar[e, P_LHMIN]
             hc = h if h > hmin else hmin
             dh_dc = -1.0 if h > hmin else 0.0
-            rk = (href / hc) ** par[P_LNK]
-            rd = (href / hc) ** par[P_LND]
-            fl = par[P_S] * rk
-            dl = par[P_LDREF] * rd
+            rk = (href / hc) ** epar[e, P_LNK]
+            rd = (href / hc) ** epar[e, P_LND]
+            fl = epar[e, P_S] * rk
+            dl = epar[e, P_LDREF] * rd
             f = fl + dl * cd
             if want_jac:
-                dfl_dh = -par[P_LNK] * fl / hc
-                ddl_dh = -par[P_LND] * dl / hc
+                dfl_dh = -epar[e, P_LNK] * fl / hc
+                ddl_dh = -epar[e, P_LND] * dl / hc
                 lp[0, 0] = (dfl_dh + ddl_dh * cd) * dh_dc
                 lp[0, 1] = dl
         elem_f[e] = f
@@ -419,7 +445,32 @@ def eval_model(
                             jac[tgt, cb] += sc * d * sgn_b
 
 
-@njit(cache=True)
+
+# The same right-hand side, inlined where it is called (integrate_interval, _lin_sample): those
+# become leaf functions, which keeps reference counting out of the compiled loops.
+_eval_inl = njit(cache=True, error_model="numpy", inline="always")(_eval.py_func)
+
+
+@njit(cache=True, error_model="numpy")
+def eval_model(
+    y, slope_z, slope_a, modes, want_jac, dy, jac,
+    nr, mass, inertia, p_force, p_moment,
+    etype, eiface, epar, eq0, etab,
+    tab_y, tab_dy, tab_x0, tab_dx, tab_n,
+    use_tilt, elem_f, elem_m,
+):
+    """Right-hand side dy = f(y) and, if want_jac, its Jacobian (n x n) for fixed modes.
+
+    elem_f / elem_m receive each element's force [N] and moment [N m].
+    """
+    lp = np.zeros((4, 6))
+    asp = np.zeros(6)
+    _eval(y, slope_z, slope_a, modes, want_jac, dy, jac, nr, mass, inertia, p_force, p_moment,
+          etype, eiface, epar, eq0, etab, tab_y, tab_dy, tab_x0, tab_dx, tab_n, use_tilt,
+          elem_f, elem_m, lp, asp)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def switching(y, slope_z, modes, nr, etype, eiface, epar, eq0, gout):
     """Switching function of each element in its current mode (NaN: none).
 
@@ -437,17 +488,16 @@ def switching(y, slope_z, modes, nr, etype, eiface, epar, eq0, gout):
         zb, vb, _, _ = _kin(y, nr, k + 1, slope_z, 0.0)
         c = za - zb
         cd = va - vb
-        par = epar[e]
         if t == CONTACT:
-            gout[e] = par[P_SIDE] * c + par[P_OFF]
+            gout[e] = epar[e, P_SIDE] * c + epar[e, P_OFF]
         else:
             if modes[e] == 0:
-                gout[e] = par[P_R] - abs(par[P_KB] * (c - y[eq0[e]]))
+                gout[e] = epar[e, P_R] - abs(epar[e, P_KB] * (c - y[eq0[e]]))
             else:
                 gout[e] = modes[e] * cd
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", inline="always")
 def _crossed(t, mode, g0, g1):
     """Did switching function go from its admissible side to the other over a step?"""
     if np.isnan(g0) or np.isnan(g1):
@@ -460,9 +510,9 @@ def _crossed(t, mode, g0, g1):
     return g1 < 0.0 and g0 >= 0.0
 
 
-@njit(cache=True)
-def _lu_factor(a, piv):
-    n = a.shape[0]
+@njit(cache=True, error_model="numpy", inline="always")
+def _lu_factor(a, piv, n):
+    """In-place LU with partial pivoting of the leading n x n block of a."""
     for k in range(n):
         p = k
         mx = abs(a[k, k])
@@ -489,148 +539,305 @@ def _lu_factor(a, piv):
     return True
 
 
-@njit(cache=True)
-def _lu_solve(a, piv, b):
-    n = a.shape[0]
+@njit(cache=True, error_model="numpy", inline="always")
+def _lu_solve(a, piv, b, r, n):
+    """Solve with the LU of the leading n x n block of a; row r of b (b[r, :n]) is the
+    right-hand side and is overwritten."""
     for k in range(n):
         p = piv[k]
         if p != k:
-            tmp = b[k]
-            b[k] = b[p]
-            b[p] = tmp
+            tmp = b[r, k]
+            b[r, k] = b[r, p]
+            b[r, p] = tmp
     for i in range(n):
-        s = b[i]
+        s = b[r, i]
         for j in range(i):
-            s -= a[i, j] * b[j]
-        b[i] = s
+            s -= a[i, j] * b[r, j]
+        b[r, i] = s
     for i in range(n - 1, -1, -1):
-        s = b[i]
+        s = b[r, i]
         for j in range(i + 1, n):
-            s -= a[i, j] * b[j]
-        b[i] = s / a[i, i]
+            s -= a[i, j] * b[r, j]
+        b[r, i] = s / a[i, i]
 
 
-# Rodas3 (Sandu et al. 1997, as in KPP): 4 stages, order 3, embedded order 2, L-stable,
-# stiffly accurate. KPP form: (I/(h gamma) - J) K_i = f(y + sum a_ij K_j) + sum c_ij/h K_j.
-RODAS3_GAMMA = 0.5
-RODAS3_A = np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0], [2.0, 0.0, 1.0]])
-RODAS3_C = np.array([[4.0, 0.0, 0.0], [1.0, -1.0, 0.0], [1.0, -1.0, -8.0 / 3.0]])
-RODAS3_NEWF = np.array([True, False, True, True])
-RODAS3_M = np.array([2.0, 0.0, 1.0, 1.0])
-RODAS3_E = np.array([0.0, 0.0, 0.0, 1.0])
-RODAS3_ELO = 3.0
+# Rosenbrock methods in the KPP form (Sandu et al. 1997): with G = I/(h gamma_1) - J,
+#   G K_i = f(t + alpha_i h, y + sum_j A_ij K_j) + sum_j C_ij / h K_j + h gamma_i df/dt,
+#   y_new = y + sum_i M_i K_i,  error estimate sum_i E_i K_i.
+# The driven rotor-face coordinates are not integrated: they move exactly linearly in time
+# (df/dt is the Jacobian's driven columns times the face rates), so the LU only holds the
+# ring and element states that are actually in use.
+def _tableau(s, a, c, m, e, gam, newf, elo):
+    aa = np.zeros((s, s))
+    cc = np.zeros((s, s))
+    k = 0
+    for i in range(1, s):
+        for j in range(i):
+            aa[i, j] = a[k]
+            cc[i, j] = c[k]
+            k += 1
+    return (s, aa, cc, np.array(m, float), np.array(e, float), np.array(gam, float),
+            np.array(newf, np.bool_), float(elo))
 
 
-@njit(cache=True)
-def _ros_step(
-    y, h, slope_z, slope_a, modes, ynew, err, work, kst, jac, piv, fcn,
-    nr, mass, inertia, p_force, p_moment, etype, eiface, epar, eq0, etab,
-    tab_y, tab_dy, tab_x0, tab_dx, tab_n, use_tilt, elem_f, elem_m,
-):
-    """One Rodas3 step of length h from y (modes fixed). Returns False on a singular matrix."""
-    n = y.shape[0]
-    eval_model(y, slope_z, slope_a, modes, True, fcn, jac, nr, mass, inertia, p_force,
-               p_moment, etype, eiface, epar, eq0, etab, tab_y, tab_dy, tab_x0, tab_dx,
-               tab_n, use_tilt, elem_f, elem_m)
-    gi = 1.0 / (h * RODAS3_GAMMA)
-    for i in range(n):
-        for j in range(n):
-            jac[i, j] = -jac[i, j]
-        jac[i, i] += gi
-    if not _lu_factor(jac, piv):
-        return False
-    dummy = np.empty((1, 1))
-    for s in range(4):
-        if s > 0 and RODAS3_NEWF[s]:
-            for j in range(n):
-                acc = y[j]
-                for l_ in range(s):
-                    acc += RODAS3_A[s - 1, l_] * kst[l_, j]
-                work[j] = acc
-            eval_model(work, slope_z, slope_a, modes, False, fcn, dummy, nr, mass, inertia,
-                       p_force, p_moment, etype, eiface, epar, eq0, etab, tab_y, tab_dy,
-                       tab_x0, tab_dx, tab_n, use_tilt, elem_f, elem_m)
-        for j in range(n):
-            acc = fcn[j]
-            for l_ in range(s):
-                acc += RODAS3_C[s - 1, l_] / h * kst[l_, j]
-            kst[s, j] = acc
-        _lu_solve(jac, piv, kst[s])
-    for j in range(n):
-        acc = y[j]
-        ea = 0.0
-        for s in range(4):
-            acc += RODAS3_M[s] * kst[s, j]
-            ea += RODAS3_E[s] * kst[s, j]
-        ynew[j] = acc
-        err[j] = ea
-    return True
+# Rodas3 (Sandu et al. 1997): 4 stages, order 3, embedded order 2, stiffly accurate.
+RODAS3 = _tableau(4, [0.0, 2.0, 0.0, 2.0, 0.0, 1.0],
+                  [4.0, 1.0, -1.0, 1.0, -1.0, -8.0 / 3.0],
+                  [2.0, 0.0, 1.0, 1.0], [0.0, 0.0, 0.0, 1.0], [0.5, 1.5, 0.0, 0.0],
+                  [True, False, True, True], 3.0)
+# ROS4 (Hairer & Wanner, L-stable variant): 4 stages, 3 function evaluations, order 4,
+# embedded order 3.
+ROS4 = _tableau(4, [2.0, 1.867943637803922, 0.2344449711399156, 1.867943637803922,
+                    0.2344449711399156, 0.0],
+                [-7.137615036412310, 2.580708087951457, 0.6515950076447975,
+                 -2.137148994382534, -0.3214669691237626, -0.6949742501781779],
+                [2.255570073418735, 0.2870493262186792, 0.4353179431840180,
+                 1.093502252409163],
+                [-0.2815431932141155, -0.07276199124938920, -0.1082196201495311,
+                 -1.093502252409163],
+                [0.57282, -1.769193891319233, 0.7592633437920482, -0.1049021087100450],
+                [True, True, True, False], 4.0)
+# Rodas4 (Hairer & Wanner): 6 stages, order 4, embedded order 3, stiffly accurate.
+_R4A = [1.544, 0.9466785280815826, 0.2557011698983284, 3.314825187068521,
+        2.896124015972201, 0.9986419139977817, 1.221224509226641, 6.019134481288629,
+        12.53708332932087, -0.6878860361058950, 1.221224509226641, 6.019134481288629,
+        12.53708332932087, -0.6878860361058950, 1.0]
+_R4C = [-5.6688, -2.430093356833875, -0.2063599157091915, -0.1073529058151375,
+        -9.594562251023355, -20.47028614809616, 7.496443313967647, -10.24680431464352,
+        -33.99990352819905, 11.70890893206160, 8.083246795921522, -7.981132988064893,
+        -31.52159432874371, 16.31930543123136, -6.058818238834054]
+RODAS4 = _tableau(6, _R4A, _R4C, _R4A[6:10] + [1.0, 1.0], [0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
+                  [0.25, -0.1043, 0.1035, -0.0362, 0.0, 0.0], [True] * 6, 4.0)
+METHODS = {"rodas3": RODAS3, "ros4": ROS4, "rodas4": RODAS4}
+S_MAX = 6
 
 
-@njit(cache=True)
-def _err_norm(y, ynew, err, atol, rtol):
-    n = y.shape[0]
+@njit(cache=True, error_model="numpy", inline="always")
+def _err_norm(y, ynew, err, atol, rtol, act, na):
+    """Root mean square of the scaled error over the integrated states."""
     acc = 0.0
-    for j in range(n):
+    for i in range(na):
+        j = act[i]
         sc = atol[j] + rtol * max(abs(y[j]), abs(ynew[j]))
-        v = err[j] / sc
+        v = err[i] / sc
         acc += v * v
-    return np.sqrt(acc / n)
+    return np.sqrt(acc / na)
 
 
-@njit(cache=True)
-def integrate_interval(
-    y, modes, hstate, dt, slope_z, slope_a, atol, rtol, max_steps, stats,
-    nr, mass, inertia, p_force, p_moment, etype, eiface, epar, eq0, etab,
-    tab_y, tab_dy, tab_x0, tab_dx, tab_n, use_tilt, elem_f, elem_m,
-):
+@njit(cache=True, error_model="numpy")
+def integrate_interval(y, modes, hstate, dt, sz, sa, atol, rtol, max_steps, stats, mdl, tilt,
+                       act, na, wsv, tb):
     """Advance y over one sample interval of length dt [s] with the rotor face moving at
-    constant rates slope_z [m/s], slope_a [rad/s]. Mode switches (contact, stick/slip)
-    are located to within 1e-10 s. hstate[0] carries the step-size suggestion [s].
+    constant rates sz [m/s], sa [rad/s]; only the states act[:na] are integrated (the others
+    are driven or frozen). Mode switches (contact, stick/slip) are located to within 1e-10 s
+    by regula falsi (Illinois) on the step length. hstate[0] carries the step-size
+    suggestion [s].
 
-    stats: [steps, rejected, events, jacobians]. Returns a STATUS_* code.
+    mdl: model arrays (see twin._model_tuple); wsv: work arrays (see advance_samples);
+    tb: Rosenbrock tableau (see _tableau). stats: [steps, rejected, events, jacobians,
+    fast-path samples, event-location steps, fast-path hand-overs, nonlinear samples].
+    Returns a STATUS_* code.
+
+    Every pass of the loop takes exactly one Rosenbrock step from y (in the KPP form, see
+    _tableau), either the next step of the integration or a trial step while an event is
+    bracketed; trial steps and retries after a rejection start from the same y and reuse
+    f(y) and its Jacobian.
     """
+    nr, mass, inertia, pfo, pmo, et, ei, ep, eq, etb, ty, tdy, tx0, tdx, tn = mdl
+    f0, fcn, work, kst, jac, lu, piv, dfdt, ynew, ytry, ycross, err, g0, g1, gt, elem_f, \
+        elem_m, lp, asp = wsv
+    ns, ra, rc, rm, re, rg, rnf, elo, ctl = tb
+    use_pi = ctl[0] > 0.0
+    restart_fac = ctl[1]
+    carry_prop = ctl[2] > 0.0
     n = y.shape[0]
-    ne = etype.shape[0]
-    ynew = np.empty(n)
-    ytry = np.empty(n)
-    err = np.empty(n)
-    work = np.empty(n)
-    fcn = np.empty(n)
-    kst = np.empty((4, n))
-    jac = np.empty((n, n))
-    piv = np.empty(n, dtype=np.int64)
-    g0 = np.empty(ne)
-    g1 = np.empty(ne)
-    gt = np.empty(ne)
+    ne = et.shape[0]
     t = 0.0
+    u0z = y[0]
+    u0a = y[1]
     h = hstate[0]
     if not (h > 0.0) or h > dt:
         h = dt
+    # step-size controller history (Gustafsson's predictive controller): last accepted step
+    # and its error norm, carried across intervals in hstate[1:3]
+    hacc = hstate[1]
+    erracc = hstate[2]
+    rejected_last = False
+    h_prop = h
     hmin = 1e-13
     t_event_tol = 1e-10
     nsteps = 0
-    while t < dt * (1.0 - 1e-12):
-        if nsteps > max_steps:
-            return STATUS_TOO_MANY_STEPS
-        remaining = dt - t
-        last = False
-        if h >= remaining * (1.0 - 1e-9):
-            h = remaining
-            last = True
-        ok = _ros_step(y, h, slope_z, slope_a, modes, ynew, err, work, kst, jac, piv, fcn,
-                       nr, mass, inertia, p_force, p_moment, etype, eiface, epar, eq0, etab,
-                       tab_y, tab_dy, tab_x0, tab_dx, tab_n, use_tilt, elem_f, elem_m)
+    have = False  # f0 and jac hold f(y) and its Jacobian
+    locating = False
+    last = False
+    # event bracketing state
+    first = -1
+    lo = 0.0
+    hi = 0.0
+    glo = 0.0
+    ghi = 0.0
+    hev = 0.0
+    side = 0
+    n_it = 0
+    have_cross = False
+    en = 0.0
+    while True:
+        if not locating:
+            if not (t < dt * (1.0 - 1e-12)):
+                break
+            if nsteps > max_steps:
+                return STATUS_TOO_MANY_STEPS
+            remaining = dt - t
+            last = False
+            h_prop = h
+            if h >= remaining * (1.0 - 1e-9):
+                h = remaining
+                last = True
+            hc = h
+        else:
+            hc = hev
+        # ---- one Rosenbrock step of length hc from y into ytry (locating) or ynew ----
+        if not have:
+            _eval_inl(y, sz, sa, modes, True, f0, jac, nr, mass, inertia, pfo, pmo, et, ei, ep,
+                      eq, etb, ty, tdy, tx0, tdx, tn, tilt, elem_f, elem_m, lp, asp)
+            stats[3] += 1
+            have = True
+        gi = 1.0 / (hc * rg[0])
+        for i in range(na):
+            ai = act[i]
+            for j in range(na):
+                lu[i, j] = -jac[ai, act[j]]
+            lu[i, i] += gi
+            dfdt[i] = jac[ai, 0] * sz + jac[ai, 1] * sa
+        ok = _lu_factor(lu, piv, na)
+        if ok:
+            from_f0 = True
+            for s in range(ns):
+                if s > 0 and rnf[s] != 0.0:
+                    for j in range(n):
+                        work[j] = y[j]
+                    al = 0.0
+                    for l_ in range(s):
+                        al += ra[s, l_] * rg[l_]
+                    for i in range(na):
+                        acc = y[act[i]]
+                        for l_ in range(s):
+                            acc += ra[s, l_] * kst[l_, i]
+                        work[act[i]] = acc
+                    ts = t + al * hc
+                    work[0] = u0z + sz * ts
+                    work[1] = u0a + sa * ts
+                    _eval_inl(work, sz, sa, modes, False, fcn, jac, nr, mass, inertia, pfo, pmo,
+                              et, ei, ep, eq, etb, ty, tdy, tx0, tdx, tn, tilt, elem_f, elem_m,
+                              lp, asp)
+                    from_f0 = False
+                for i in range(na):
+                    acc = f0[act[i]] if from_f0 else fcn[act[i]]
+                    for l_ in range(s):
+                        acc += rc[s, l_] / hc * kst[l_, i]
+                    kst[s, i] = acc + hc * rg[s] * dfdt[i]
+                _lu_solve(lu, piv, kst, s, na)
+            for j in range(n):
+                work[j] = y[j]
+            for i in range(na):
+                acc = y[act[i]]
+                ea = 0.0
+                for s in range(ns):
+                    acc += rm[s] * kst[s, i]
+                    ea += re[s] * kst[s, i]
+                work[act[i]] = acc
+                err[i] = ea
+            work[0] = u0z + sz * (t + hc)
+            work[1] = u0a + sa * (t + hc)
+            if locating:
+                for j in range(n):
+                    ytry[j] = work[j]
+            else:
+                for j in range(n):
+                    ynew[j] = work[j]
         nsteps += 1
         stats[0] += 1
-        stats[3] += 1
+        if locating:
+            # ---- bracketing the earliest event of the step [0, h] ----
+            stats[5] += 1
+            n_it += 1
+            if not ok:
+                return STATUS_STEP_UNDERFLOW
+            switching(ytry, sz, modes, nr, et, ei, ep, eq, gt)
+            done = False
+            # is any other element crossing before hev? then it becomes the target
+            earlier = -1
+            for e in range(ne):
+                if e != first and _crossed(et[e], modes[e], g0[e], gt[e]):
+                    earlier = e
+            if earlier >= 0:
+                first = earlier
+                hi = hev
+                for j in range(n):
+                    ycross[j] = ytry[j]
+                have_cross = True
+                glo = g0[first]
+                ghi = gt[first]
+                lo = 0.0
+                hev = hi * glo / (glo - ghi)
+                side = 0
+            else:
+                gm = gt[first]
+                if _crossed(et[first], modes[first], g0[first], gm):
+                    hi = hev
+                    ghi = gm
+                    for j in range(n):
+                        ycross[j] = ytry[j]
+                    have_cross = True
+                    if side == -1:
+                        glo *= 0.5
+                    side = -1
+                else:
+                    lo = hev
+                    glo = gm
+                    if side == 1:
+                        ghi *= 0.5
+                    side = 1
+                if hi - lo < t_event_tol:
+                    done = True
+                else:
+                    hev = lo + (hi - lo) * glo / (glo - ghi)
+                    if not (hev > lo and hev < hi):
+                        hev = 0.5 * (lo + hi)
+            if n_it >= 60:
+                done = True
+            if done:
+                # continue from just past the event (hi), where the switching function has
+                # crossed
+                if hi < h and have_cross:
+                    for j in range(n):
+                        y[j] = ycross[j]
+                else:
+                    for j in range(n):
+                        y[j] = ynew[j]
+                have = False
+                locating = False
+                t += hi
+                stats[2] += 1
+                _switch_mode(first, y, sz, modes, nr, et, ei, ep, eq)
+                # restart cautiously after the discontinuity (and forget the controller history)
+                hr = restart_fac * h
+                if hi > hr:
+                    hr = hi
+                h = hr if hr > 1e-9 else 1e-9
+                if h > dt * 0.25:
+                    h = dt * 0.25
+                hacc = 0.0
+                rejected_last = False
+            continue
+        # ---- error control ----
         if not ok:
             h *= 0.25
             stats[1] += 1
             if h < hmin:
                 return STATUS_STEP_UNDERFLOW
             continue
-        en = _err_norm(y, ynew, err, atol, rtol)
+        en = _err_norm(y, ynew, err, atol, rtol, act, na)
         if not np.isfinite(en):
             h *= 0.25
             stats[1] += 1
@@ -638,21 +845,22 @@ def integrate_interval(
                 return STATUS_NONFINITE
             continue
         if en > 1.0:
-            fac = 0.9 * en ** (-1.0 / RODAS3_ELO)
+            fac = 0.9 * en ** (-1.0 / elo)
             if fac < 0.2:
                 fac = 0.2
             h *= fac
             stats[1] += 1
+            rejected_last = True
             if h < hmin:
                 return STATUS_STEP_UNDERFLOW
             continue
         # accepted: look for mode switches inside the step
-        switching(y, slope_z, modes, nr, etype, eiface, epar, eq0, g0)
-        switching(ynew, slope_z, modes, nr, etype, eiface, epar, eq0, g1)
+        switching(y, sz, modes, nr, et, ei, ep, eq, g0)
+        switching(ynew, sz, modes, nr, et, ei, ep, eq, g1)
         first = -1
         thmin = 2.0
         for e in range(ne):
-            if _crossed(etype[e], modes[e], g0[e], g1[e]):
+            if _crossed(et[e], modes[e], g0[e], g1[e]):
                 th = g0[e] / (g0[e] - g1[e])
                 if th < thmin:
                     thmin = th
@@ -660,12 +868,34 @@ def integrate_interval(
         if first < 0:
             for j in range(n):
                 y[j] = ynew[j]
+            have = False
             t += h
-            fac = 0.9 * (en if en > 1e-10 else 1e-10) ** (-1.0 / RODAS3_ELO)
+            enc = en if en > 1e-10 else 1e-10
+            fac = 0.9 * enc ** (-1.0 / elo)
+            if use_pi and hacc > 0.0:
+                # predictive controller: the smaller of the two proposals
+                fg = 0.9 * (h / hacc) * (erracc / (enc * enc)) ** (1.0 / elo)
+                if fg < fac:
+                    fac = fg
+                if fac < 0.2:
+                    fac = 0.2
             if fac > 4.0:
                 fac = 4.0
+            if rejected_last and fac > 1.0:
+                fac = 1.0
+            rejected_last = False
+            if use_pi:
+                hacc = h
+                erracc = en if en > 1e-2 else 1e-2
             if not last:
                 h *= fac
+            elif carry_prop:
+                # the next interval starts from what the controller wanted before the step
+                # was cut to the interval's end (or what the cut step itself suggests)
+                hs = h * fac
+                if h_prop > hs:
+                    hs = h_prop
+                hstate[0] = hs if hs < dt else dt
             else:
                 # keep the suggestion for the next interval independent of how this one ended
                 hs = h * fac
@@ -673,78 +903,21 @@ def integrate_interval(
                     hs = hstate[0] * 4.0
                 hstate[0] = hs if hs < dt else dt
             continue
-        # locate the earliest event by regula falsi (Illinois) on the step length
+        locating = True
         lo = 0.0
         hi = h
         glo = g0[first]
         ghi = g1[first]
         hev = h * thmin
         side = 0
-        for _it in range(60):
-            ok = _ros_step(y, hev, slope_z, slope_a, modes, ytry, err, work, kst, jac, piv,
-                           fcn, nr, mass, inertia, p_force, p_moment, etype, eiface, epar, eq0,
-                           etab, tab_y, tab_dy, tab_x0, tab_dx, tab_n, use_tilt, elem_f,
-                           elem_m)
-            stats[0] += 1
-            if not ok:
-                return STATUS_STEP_UNDERFLOW
-            switching(ytry, slope_z, modes, nr, etype, eiface, epar, eq0, gt)
-            # is any other element crossing before hev? then it becomes the target
-            earlier = -1
-            for e in range(ne):
-                if e != first and _crossed(etype[e], modes[e], g0[e], gt[e]):
-                    earlier = e
-            if earlier >= 0:
-                first = earlier
-                hi = hev
-                glo = g0[first]
-                ghi = gt[first]
-                lo = 0.0
-                hev = hi * glo / (glo - ghi)
-                side = 0
-                continue
-            gm = gt[first]
-            crossed_here = _crossed(etype[first], modes[first], g0[first], gm)
-            if crossed_here:
-                hi = hev
-                ghi = gm
-                if side == -1:
-                    glo *= 0.5
-                side = -1
-            else:
-                lo = hev
-                glo = gm
-                if side == 1:
-                    ghi *= 0.5
-                side = 1
-            if hi - lo < t_event_tol:
-                break
-            hev = lo + (hi - lo) * glo / (glo - ghi)
-            if not (hev > lo and hev < hi):
-                hev = 0.5 * (lo + hi)
-        # take the step to just past the event (hi), where the switching function has crossed
-        if hi < h:
-            ok = _ros_step(y, hi, slope_z, slope_a, modes, ytry, err, work, kst, jac, piv,
-                           fcn, nr, mass, inertia, p_force, p_moment, etype, eiface, epar,
-                           eq0, etab, tab_y, tab_dy, tab_x0, tab_dx, tab_n, use_tilt, elem_f,
-                           elem_m)
-            stats[0] += 1
-            for j in range(n):
-                y[j] = ytry[j]
-        else:
-            for j in range(n):
-                y[j] = ynew[j]
-        t += hi
-        stats[2] += 1
-        _switch_mode(first, y, slope_z, modes, nr, etype, eiface, epar, eq0)
-        # restart cautiously after the discontinuity
-        h = hi if hi > 1e-9 else 1e-9
-        if h > dt * 0.25:
-            h = dt * 0.25
+        n_it = 0
+        have_cross = False
+    hstate[1] = hacc
+    hstate[2] = erracc
     return STATUS_OK
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", inline="always")
 def _switch_mode(e, y, slope_z, modes, nr, etype, eiface, epar, eq0):
     """Switch element e to its next mode at an event."""
     t = etype[e]
@@ -752,22 +925,21 @@ def _switch_mode(e, y, slope_z, modes, nr, etype, eiface, epar, eq0):
         modes[e] = 0 if modes[e] == 1 else 1
         return
     # FRICTION
-    par = epar[e]
     k = eiface[e]
     za, va, _, _ = _kin(y, nr, k, slope_z, 0.0)
     zb, vb, _, _ = _kin(y, nr, k + 1, slope_z, 0.0)
     c = za - zb
     q = eq0[e]
     if modes[e] == 0:
-        f = par[P_KB] * (c - y[q])
+        f = epar[e, P_KB] * (c - y[q])
         modes[e] = 1 if f > 0 else -1
         # sit exactly on the slip surface
-        y[q] = c - modes[e] * par[P_R] / par[P_KB]
+        y[q] = c - modes[e] * epar[e, P_R] / epar[e, P_KB]
     else:
         modes[e] = 0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def init_modes(y, slope_z, modes, nr, etype, eiface, epar, eq0):
     """Set contact modes from the current penetrations (friction starts stuck)."""
     ne = etype.shape[0]
@@ -780,74 +952,437 @@ def init_modes(y, slope_z, modes, nr, etype, eiface, epar, eq0):
             modes[e] = 0
 
 
-@njit(cache=True)
-def advance_samples(
-    y, modes, hstate, dt, z_in, a_in, atol, rtol, max_steps, stats,
-    nr, mass, inertia, p_force, p_moment, etype, eiface, epar, eq0, etab,
-    tab_y, tab_dy, tab_x0, tab_dx, tab_n, use_tilt,
-    gap_elem, gap_kind, seat_elem, n_iface,
-    out_gap_axial, out_gap_min, out_liftoff, out_contact_f, out_ring_z, out_iface,
-):
+@njit(cache=True, error_model="numpy", inline="always")
+def _outputs(k, y, modes, nr, et, ei, ep, use_tilt, gap_elem, gap_kind, seat_elem, n_iface,
+             asp, out_gap_axial, out_gap_min, out_liftoff, out_contact_f, out_ring_z,
+             out_iface):
+    """Per-sample outputs from the state at the end of sample interval k."""
+    ne = et.shape[0]
+    ge = gap_elem
+    kf = ei[ge]
+    za, _, aa, _ = _kin(y, nr, kf, 0.0, 0.0)
+    zb, _, ab, _ = _kin(y, nr, kf + 1, 0.0, 0.0)
+    c = za - zb
+    b = (aa - ab) if use_tilt else 0.0
+    cf = 0.0
+    if gap_kind == 0:
+        h = ep[ge, P_H0] - c
+        hm = h - ep[ge, P_RO] * abs(b)
+        if _asperity(h, b, ep[ge, P_RO], ep[ge, P_RI], ep[ge, P_SIG], ep[ge, P_KE], asp):
+            cf = asp[0]
+    else:
+        p = ep[ge, P_SIDE] * c + ep[ge, P_OFF]
+        h = -p if p < 0.0 else 0.0
+        hm = h
+    out_gap_axial[k] = h
+    out_gap_min[k] = hm
+    out_contact_f[k] = cf
+    if seat_elem >= 0:
+        ks = ei[seat_elem]
+        za, _, _, _ = _kin(y, nr, ks, 0.0, 0.0)
+        zb, _, _, _ = _kin(y, nr, ks + 1, 0.0, 0.0)
+        p = ep[seat_elem, P_SIDE] * (za - zb) + ep[seat_elem, P_OFF]
+        out_liftoff[k] = -p if p < 0.0 else 0.0
+    else:
+        out_liftoff[k] = 0.0
+    for i in range(nr):
+        out_ring_z[k, i] = y[2 + i]
+    for i in range(n_iface):
+        out_iface[k, i] = False
+    for e in range(ne):
+        if et[e] == CONTACT and modes[e] == 1:
+            out_iface[k, ei[e]] = True
+    if gap_kind == 0 and cf > 0.0:
+        out_iface[k, kf] = True
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _tilt_in_use(y, a_next, nr, eq0, etype):
+    """True unless the rotor tilt (now and at the end of the interval) and every tilt state
+    are exactly zero: then the tilt equations stay at rest and are left out."""
+    if a_next != 0.0 or y[1] != 0.0:
+        return True
+    for i in range(2 * nr, 4 * nr):
+        if y[2 + i] != 0.0:
+            return True
+    for e in range(etype.shape[0]):
+        if etype[e] == GAS_FILM and y[eq0[e] + 1] != 0.0:
+            return True
+    return False
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _lin_margins_ok(y, sz, sa, dt, use_tilt, nr, et, ei, ep, eq, gap_elem, gap_kind, l_gref,
+                    l_nom):
+    """The nominal contact / friction modes (and no asperity contact) hold with a margin over
+    the next interval: the switching functions stay at least a quarter of their value at the
+    linearisation point plus their rate times dt away from zero."""
+    ne = et.shape[0]
+    for e in range(ne):
+        t = et[e]
+        if t != CONTACT and t != FRICTION:
+            continue
+        k = ei[e]
+        za, va, _, _ = _kin(y, nr, k, sz, 0.0)
+        zb, vb, _, _ = _kin(y, nr, k + 1, sz, 0.0)
+        c = za - zb
+        cd = va - vb
+        if t == CONTACT:
+            p = ep[e, P_SIDE] * c + ep[e, P_OFF]
+            if l_nom[e] == 0:
+                p = -p
+            if not (p >= 0.25 * abs(l_gref[e]) + abs(cd) * dt):  # (False for NaN)
+                return False
+        else:
+            g = ep[e, P_R] - abs(ep[e, P_KB] * (c - y[eq[e]]))
+            if not (g >= 0.25 * abs(l_gref[e]) + ep[e, P_KB] * abs(cd) * dt):
+                return False
+    if gap_kind == 0:
+        ge = gap_elem
+        k = ei[ge]
+        za, va, aa, wa = _kin(y, nr, k, sz, sa)
+        zb, vb, ab, wb = _kin(y, nr, k + 1, sz, sa)
+        h = ep[ge, P_H0] - (za - zb)
+        hd = abs(va - vb)
+        if use_tilt:
+            h -= ep[ge, P_RO] * abs(aa - ab)
+            hd += ep[ge, P_RO] * abs(wa - wb)
+        clear = h - GT_X * ep[ge, P_SIG]
+        if not (clear >= 0.25 * (l_gref[ge] - GT_X * ep[ge, P_SIG]) + hd * dt):
+            return False
+    return True
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _lin_sample(y, modes, dt, zk, ak, sz, sa, use_tilt, tilt, mdl, gap_elem, gap_kind, lin,
+                linst, lws, stats):
+    """One sample interval on the exact linear fast path, where that is valid (see
+    advance_samples). Returns True if taken; otherwise y is unchanged and the caller
+    integrates the interval nonlinearly. Inlined into the sample loop."""
+    nr, mass, inertia, pfo, pmo, et, ei, ep, eq, etb, ty, tdy, tx0, tdx, tn = mdl
+    l_on, l_act, l_na, l_nax, l_dec, l_phi, l_g0, l_g1, l_a, l_b0, l_b1, l_gam, l_yref, \
+        l_uref, l_fref, l_cout, l_bud, l_wdc, l_gref, l_nom, l_nl, l_nnl, c_et, c_ei, c_ep, \
+        c_eq, c_etb, c_nom, l_etilt = lin
+    flag, e_est, r_prev = linst
+    fcn, jac, elem_f, elem_m, lp, asp, ysave, xk, xn, rbar, r_new, e_new = lws
+    ne = et.shape[0]
+    n = y.shape[0]
+    nout = l_cout.shape[0]
+    # ---------------- exact linear fast path ----------------
+    lin_ok = l_on
+    if lin_ok:
+        for e in range(ne):
+            if modes[e] != l_nom[e]:
+                lin_ok = False
+        if not lin_ok:
+            flag[0] = 0
+    m = l_nax if (l_dec and not tilt) else l_na
+    ev_tilt = use_tilt and m > l_nax
+    entering = lin_ok and (flag[0] == 0 or flag[1] != m)
+    if entering:
+        flag[0] = 0
+        lin_ok = _lin_margins_ok(y, sz, sa, dt, ev_tilt, nr, et, ei, ep, eq, gap_elem,
+                                 gap_kind, l_gref, l_nom)
+    stepped = False
+    if lin_ok:
+        for j in range(n):
+            ysave[j] = y[j]
+        du0 = y[0] - l_uref[0]
+        du1 = y[1] - l_uref[1]
+        dn0 = zk - l_uref[0]
+        dn1 = ak - l_uref[1]
+        for i in range(m):
+            xk[i] = y[l_act[i]] - l_yref[l_act[i]]
+    # residuals (rows of the nonlinear elements only: the linear ones leave none): at the
+    # start when entering (into r_prev), then after the step at its end (into r_new)
+    for pss in range(2):
+        if not lin_ok or (pss == 0 and not entering):
+            continue
+        if pss == 1:
+            # the linear step (block diagonal when the tilt is decoupled)
+            for i in range(m):
+                jlo = 0
+                jhi = m
+                if l_dec:
+                    jlo = 0 if i < l_nax else l_nax
+                    jhi = l_nax if i < l_nax else m
+                acc = (l_g0[i, 0] * du0 + l_g0[i, 1] * du1 + l_g1[i, 0] * dn0
+                       + l_g1[i, 1] * dn1)
+                for j in range(jlo, jhi):
+                    acc += l_phi[i, j] * xk[j]
+                xn[i] = acc
+            for i in range(m):
+                y[l_act[i]] = l_yref[l_act[i]] + xn[i]
+                xk[i] = xn[i]
+            y[0] = zk
+            y[1] = ak
+            stepped = True
+            if not _lin_margins_ok(y, sz, sa, dt, ev_tilt, nr, et, ei, ep, eq, gap_elem,
+                                   gap_kind, l_gref, l_nom):
+                lin_ok = False
+                continue
+        # the residual's model: the chain with only its nonlinear elements (c_*)
+        _eval_inl(y, sz, sa, c_nom, False, fcn, jac, nr, mass, inertia, pfo, pmo, c_et, c_ei,
+                  c_ep, c_eq, c_etb, ty, tdy, tx0, tdx, tn, ev_tilt, elem_f, elem_m, lp, asp)
+        e0 = y[0] - l_uref[0]
+        e1 = y[1] - l_uref[1]
+        for ii in range(l_nnl):
+            i = l_nl[ii]
+            if i >= m:
+                continue
+            acc = (l_fref[i] + l_b0[i, 0] * e0 + l_b0[i, 1] * e1 + l_b1[i, 0] * sz
+                   + l_b1[i, 1] * sa)
+            for j in range(m):
+                acc += l_a[i, j] * xk[j]
+            rv = fcn[l_act[i]] - acc
+            if pss == 0:
+                r_prev[i] = rv
+            else:
+                r_new[i] = rv
+        if pss == 0:
+            # entering: the residual here, carried to its steady-state output error,
+            # must be well inside the budget
+            for o in range(nout):
+                acc = 0.0
+                for ii in range(l_nnl):
+                    i = l_nl[ii]
+                    if i < m:
+                        acc += l_wdc[o, i] * r_prev[i]
+                if not (abs(acc) <= 0.5 * l_bud[o]):
+                    lin_ok = False
+            for i in range(m):
+                e_est[i] = 0.0
+        else:
+            for ii in range(l_nnl):
+                i = l_nl[ii]
+                rbar[i] = 0.5 * (r_prev[i] + r_new[i])
+            # (the tilt block's error stays zero where no residual falls on it)
+            me = m if (l_etilt or not l_dec) else (l_nax if l_nax < m else m)
+            for i in range(me):
+                jlo = 0
+                jhi = m
+                if l_dec:
+                    jlo = 0 if i < l_nax else l_nax
+                    jhi = l_nax if i < l_nax else m
+                acc = 0.0
+                for j in range(jlo, jhi):
+                    acc += l_phi[i, j] * e_est[j]
+                for ii in range(l_nnl):
+                    j = l_nl[ii]
+                    if j < m:
+                        acc += l_gam[i, j] * rbar[j]
+                e_new[i] = acc
+            for i in range(me, m):
+                e_new[i] = 0.0
+            for o in range(nout):
+                acc = 0.0
+                for i in range(m):
+                    acc += l_cout[o, i] * e_new[i]
+                if not (abs(acc) <= l_bud[o]):
+                    lin_ok = False
+    if lin_ok:
+        for i in range(m):
+            e_est[i] = e_new[i]
+        for ii in range(l_nnl):
+            i = l_nl[ii]
+            r_prev[i] = r_new[i]
+        flag[0] = 1
+        flag[1] = m
+        stats[4] += 1
+    else:
+        flag[0] = 0
+        if stepped:
+            # discard the linear step: the interval is integrated nonlinearly from y[k]
+            for j in range(n):
+                y[j] = ysave[j]
+            stats[6] += 1
+    return lin_ok
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _carve(buf, o, n):
+    """buf[o:o + n] and the next offset."""
+    return buf[o:o + n], o + n
+
+
+@njit(cache=True, error_model="numpy")
+def advance_samples(y, modes, hstate, dt, z_in, a_in, atol, rtol, max_steps, stats, mf, mi,
+                    mdims, use_tilt, ocfg, lf, li, ldims, lsf, lsi, tf, wf, wi, outs):
     """Advance the chain sample by sample: for each k the rotor face moves linearly from
     its current position y[0], y[1] to (z_in[k], a_in[k]) over dt [s]; outputs are written
-    at the end of each interval. Returns (status, samples done)."""
-    ne = etype.shape[0]
-    elem_f = np.empty(ne)
-    elem_m = np.empty(ne)
-    asp = np.zeros(6)
-    ns = z_in.shape[0]
-    for k in range(ns):
-        slope_z = (z_in[k] - y[0]) / dt
-        slope_a = (a_in[k] - y[1]) / dt if use_tilt else 0.0
-        st = integrate_interval(y, modes, hstate, dt, slope_z, slope_a, atol, rtol, max_steps,
-                                stats, nr, mass, inertia, p_force, p_moment, etype, eiface,
-                                epar, eq0, etab, tab_y, tab_dy, tab_x0, tab_dx, tab_n,
-                                use_tilt, elem_f, elem_m)
-        if st != STATUS_OK:
-            return st, k
-        # pin the driven coordinates exactly on the samples (no round-off drift)
-        y[0] = z_in[k]
-        y[1] = a_in[k] if use_tilt else 0.0
-        for j in range(y.shape[0]):
+    at the end of each interval. Returns (status, samples done).
+
+    Each interval goes on the exact linear fast path where that is valid (_lin_sample),
+    otherwise through the Rosenbrock integrator over the states in use (the tilt states only
+    where the tilt is in use, see _tilt_in_use).
+
+    The arrays come packed into a few flat buffers (twin.pack_model, twin.pack_tableau,
+    twin.workspace and linear.LinearPath.pack lay them out in the order they are cut here):
+    mf, mi the model (and the integrated state sets), mdims its sizes; lf, li, ldims the
+    fast path; lsf, lsi the fast path's state (error estimate and last residual; flag [on
+    path, states in use]); tf the Rosenbrock tableau; wf, wi work arrays (no state: every
+    entry is written before it is read within a sample); ocfg: (gap element, gap kind, seat
+    element, interfaces); outs: the output arrays. Every array is borrowed (_bw) once here,
+    so nothing in the loops counts references.
+    """
+    nr, ne, nt, nx, nax, nall, nsm = mdims
+    mf = _bw(mf)
+    mi = _bw(mi)
+    o = 0
+    mass, o = _carve(mf, o, nr)
+    inertia, o = _carve(mf, o, nr)
+    pfo, o = _carve(mf, o, nr)
+    pmo, o = _carve(mf, o, nr)
+    epf, o = _carve(mf, o, ne * NPAR)
+    tyf, o = _carve(mf, o, nt * 3 * nx)
+    tdyf, o = _carve(mf, o, nt * 3 * nx)
+    tx0, o = _carve(mf, o, nt)
+    tdx, o = _carve(mf, o, nt)
+    ep = epf.reshape((ne, NPAR))
+    ty = tyf.reshape((nt, 3, nx))
+    tdy = tdyf.reshape((nt, 3, nx))
+    o = 0
+    et, o = _carve(mi, o, ne)
+    ei, o = _carve(mi, o, ne)
+    eq, o = _carve(mi, o, ne)
+    etb, o = _carve(mi, o, ne)
+    tn, o = _carve(mi, o, nt)
+    act_ax, o = _carve(mi, o, nax)
+    act_all, o = _carve(mi, o, nall)
+    mdl = (nr, mass, inertia, pfo, pmo, et, ei, ep, eq, etb, ty, tdy, tx0, tdx, tn)
+    gap_elem, gap_kind, seat_elem, n_iface = ocfg
+    o0, o1, o2, o3, o4, o5 = outs
+    o0 = _bw(o0)
+    o1 = _bw(o1)
+    o2 = _bw(o2)
+    o3 = _bw(o3)
+    o4 = _bw(o4)
+    o5 = _bw(o5)
+    l_on, l_na, l_nax, l_dec, l_nnl, l_nout, n, nec, l_etilt = ldims
+    lf = _bw(lf)
+    li = _bw(li)
+    o = 0
+    phif, o = _carve(lf, o, l_na * l_na)
+    l_g0f, o = _carve(lf, o, l_na * 2)
+    l_g1f, o = _carve(lf, o, l_na * 2)
+    l_af, o = _carve(lf, o, l_na * l_na)
+    l_b0f, o = _carve(lf, o, l_na * 2)
+    l_b1f, o = _carve(lf, o, l_na * 2)
+    l_gamf, o = _carve(lf, o, l_na * l_na)
+    l_yref, o = _carve(lf, o, n)
+    l_uref, o = _carve(lf, o, 2)
+    l_fref, o = _carve(lf, o, l_na)
+    l_coutf, o = _carve(lf, o, l_nout * l_na)
+    l_bud, o = _carve(lf, o, l_nout)
+    l_wdcf, o = _carve(lf, o, l_nout * l_na)
+    l_gref, o = _carve(lf, o, ne)
+    c_epf, o = _carve(lf, o, nec * NPAR)
+    o = 0
+    l_act, o = _carve(li, o, l_na)
+    l_nom, o = _carve(li, o, ne)
+    l_nl, o = _carve(li, o, l_nnl)
+    c_et, o = _carve(li, o, nec)
+    c_ei, o = _carve(li, o, nec)
+    c_eq, o = _carve(li, o, nec)
+    c_etb, o = _carve(li, o, nec)
+    c_nom, o = _carve(li, o, nec)
+    lin = (l_on, l_act, l_na, l_nax, l_dec, phif.reshape((l_na, l_na)),
+           l_g0f.reshape((l_na, 2)), l_g1f.reshape((l_na, 2)), l_af.reshape((l_na, l_na)),
+           l_b0f.reshape((l_na, 2)), l_b1f.reshape((l_na, 2)), l_gamf.reshape((l_na, l_na)),
+           l_yref, l_uref, l_fref, l_coutf.reshape((l_nout, l_na)), l_bud,
+           l_wdcf.reshape((l_nout, l_na)), l_gref, l_nom, l_nl, l_nnl, c_et, c_ei,
+           c_epf.reshape((nec, NPAR)), c_eq, c_etb, c_nom, l_etilt)
+    lsf = _bw(lsf)
+    e_est = lsf[0:n]
+    r_prev = lsf[n:2 * n]
+    linst = (_bw(lsi), e_est, r_prev)
+    tf = _bw(tf)
+    ns = nsm
+    o = 0
+    raf, o = _carve(tf, o, ns * ns)
+    rcf, o = _carve(tf, o, ns * ns)
+    rm, o = _carve(tf, o, ns)
+    re, o = _carve(tf, o, ns)
+    rg, o = _carve(tf, o, ns)
+    rnf, o = _carve(tf, o, ns)
+    ctl, o = _carve(tf, o, 3)
+    elo = tf[o]
+    tb = (ns, raf.reshape((ns, ns)), rcf.reshape((ns, ns)), rm, re, rg, rnf, elo, ctl)
+    wf = _bw(wf)
+    o = 0
+    f0, o = _carve(wf, o, n)
+    fcn, o = _carve(wf, o, n)
+    work, o = _carve(wf, o, n)
+    kstf, o = _carve(wf, o, ns * n)
+    jacf, o = _carve(wf, o, n * n)
+    luf, o = _carve(wf, o, n * n)
+    dfdt, o = _carve(wf, o, n)
+    ynew, o = _carve(wf, o, n)
+    ytry, o = _carve(wf, o, n)
+    ycross, o = _carve(wf, o, n)
+    err, o = _carve(wf, o, n)
+    g0, o = _carve(wf, o, ne)
+    g1, o = _carve(wf, o, ne)
+    gt, o = _carve(wf, o, ne)
+    elem_f, o = _carve(wf, o, ne)
+    elem_m, o = _carve(wf, o, ne)
+    lpf, o = _carve(wf, o, 24)
+    asp, o = _carve(wf, o, 6)
+    asp2, o = _carve(wf, o, 6)
+    ysave, o = _carve(wf, o, n)
+    xk, o = _carve(wf, o, n)
+    xn, o = _carve(wf, o, n)
+    rbar, o = _carve(wf, o, n)
+    r_new, o = _carve(wf, o, n)
+    e_new, o = _carve(wf, o, n)
+    fcn2, o = _carve(wf, o, n)
+    jac2f, o = _carve(wf, o, n * n)
+    ef2, o = _carve(wf, o, ne)
+    em2, o = _carve(wf, o, ne)
+    lp2f, o = _carve(wf, o, 24)
+    asp3, o = _carve(wf, o, 6)
+    piv = _bw(wi)
+    wsv = (f0, fcn, work, kstf.reshape((ns, n)), jacf.reshape((n, n)), luf.reshape((n, n)),
+           piv, dfdt, ynew, ytry, ycross, err, g0, g1, gt, elem_f, elem_m, lpf.reshape((4, 6)),
+           asp)
+    lws = (fcn2, jac2f.reshape((n, n)), ef2, em2, lp2f.reshape((4, 6)), asp3, ysave, xk, xn,
+           rbar, r_new, e_new)
+    y = _bw(y)
+    modes = _bw(modes)
+    hstate = _bw(hstate)
+    z_in = _bw(z_in)
+    a_in = _bw(a_in)
+    atol = _bw(atol)
+    stats = _bw(stats)
+    n = y.shape[0]
+    nsmp = z_in.shape[0]
+    for k in range(nsmp):
+        ak = a_in[k] if use_tilt else 0.0
+        zk = z_in[k]
+        sz = (zk - y[0]) / dt
+        sa = (ak - y[1]) / dt
+        tilt = use_tilt and _tilt_in_use(y, ak, nr, eq, et)
+        lin_ok = False
+        if l_on:
+            lin_ok = _lin_sample(y, modes, dt, zk, ak, sz, sa, use_tilt, tilt, mdl, gap_elem,
+                                 gap_kind, lin, linst, lws, stats)
+        # ---------------- nonlinear integration ----------------
+        if not lin_ok:
+            if tilt:
+                st = integrate_interval(y, modes, hstate, dt, sz, sa, atol, rtol, max_steps,
+                                        stats, mdl, tilt, act_all, nall, wsv, tb)
+            else:
+                st = integrate_interval(y, modes, hstate, dt, sz, sa, atol, rtol, max_steps,
+                                        stats, mdl, tilt, act_ax, nax, wsv, tb)
+            stats[7] += 1
+            if st != STATUS_OK:
+                return st, k
+            # pin the driven coordinates exactly on the samples (no round-off drift)
+            y[0] = zk
+            y[1] = ak
+        for j in range(n):
             if not np.isfinite(y[j]):
                 return STATUS_NONFINITE, k
-        # outputs
-        ge = gap_elem
-        kf = eiface[ge]
-        za, _, aa, _ = _kin(y, nr, kf, 0.0, 0.0)
-        zb, _, ab, _ = _kin(y, nr, kf + 1, 0.0, 0.0)
-        c = za - zb
-        b = (aa - ab) if use_tilt else 0.0
-        par = epar[ge]
-        cf = 0.0
-        if gap_kind == 0:
-            h = par[P_H0] - c
-            hm = h - par[P_RO] * abs(b)
-            if _asperity(h, b, par[P_RO], par[P_RI], par[P_SIG], par[P_KE], asp):
-                cf = asp[0]
-        else:
-            p = par[P_SIDE] * c + par[P_OFF]
-            h = -p if p < 0.0 else 0.0
-            hm = h
-        out_gap_axial[k] = h
-        out_gap_min[k] = hm
-        out_contact_f[k] = cf
-        if seat_elem >= 0:
-            ps = epar[seat_elem]
-            ks = eiface[seat_elem]
-            za, _, _, _ = _kin(y, nr, ks, 0.0, 0.0)
-            zb, _, _, _ = _kin(y, nr, ks + 1, 0.0, 0.0)
-            p = ps[P_SIDE] * (za - zb) + ps[P_OFF]
-            out_liftoff[k] = -p if p < 0.0 else 0.0
-        else:
-            out_liftoff[k] = 0.0
-        for i in range(nr):
-            out_ring_z[k, i] = y[2 + i]
-        for i in range(n_iface):
-            out_iface[k, i] = False
-        for e in range(ne):
-            if etype[e] == CONTACT and modes[e] == 1:
-                out_iface[k, eiface[e]] = True
-        if gap_kind == 0 and cf > 0.0:
-            out_iface[k, kf] = True
-    return STATUS_OK, ns
+        _outputs(k, y, modes, nr, et, ei, ep, use_tilt, gap_elem, gap_kind, seat_elem, n_iface,
+                 asp2, o0, o1, o2, o3, o4, o5)
+    return STATUS_OK, nsmp

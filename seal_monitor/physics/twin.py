@@ -14,6 +14,9 @@ import numpy as np
 
 from . import engine as E
 from .chain import ChainModel, CompiledChain, compile_chain
+from .linear import active_states, build_linear_path, disabled_path
+
+DEFAULT_METHOD = "rodas4"
 
 
 @dataclass
@@ -37,14 +40,32 @@ class BlockResult:
     events: int
 
 
-def _call_advance(cc: CompiledChain, y, modes, hstate, dt, z, a, atol, rtol, stats, use_tilt,
-                  outs):
-    return E.advance_samples(
-        y, modes, hstate, dt, z, a, atol, rtol, 200000, stats,
-        cc.n_rings, cc.mass, cc.inertia, cc.p_force, cc.p_moment, cc.etype, cc.eiface,
-        cc.epar, cc.eq0, cc.etab, cc.tab_y, cc.tab_dy, cc.tab_x0, cc.tab_dx, cc.tab_n,
-        use_tilt, cc.gap_elem, cc.gap_kind, cc.seat_elem, len(cc.interface_names), *outs,
-    )
+def pack_model(cc: CompiledChain, act_ax: np.ndarray, act_all: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray, tuple]:
+    """The model arrays in two flat buffers (float, int) and their sizes, in the order
+    engine.advance_samples cuts them (fewer arrays make the compiled call cheaper)."""
+    nt, _, nx = cc.tab_y.shape
+    mf = np.concatenate([cc.mass, cc.inertia, cc.p_force, cc.p_moment, cc.epar.ravel(),
+                         cc.tab_y.ravel(), cc.tab_dy.ravel(), cc.tab_x0, cc.tab_dx])
+    mi = np.concatenate([cc.etype, cc.eiface, cc.eq0, cc.etab, cc.tab_n, act_ax,
+                         act_all]).astype(np.int64)
+    return mf, mi, (cc.n_rings, len(cc.etype), nt, nx, act_ax.size, act_all.size)
+
+
+def pack_tableau(method: str, ctl: np.ndarray) -> tuple[np.ndarray, int]:
+    """A Rosenbrock tableau (engine.METHODS) and the controller settings as one buffer."""
+    ns, ra, rc, rm, re, rg, rnf, elo = E.METHODS[method]
+    tf = np.concatenate([ra.ravel(), rc.ravel(), rm, re, rg, rnf.astype(float),
+                         np.asarray(ctl, float)[:3], [elo]])
+    return tf, ns
+
+
+def workspace(n: int, ne: int) -> tuple[np.ndarray, np.ndarray]:
+    """Work buffers of the compiled loop (allocated once per twin; they carry no state:
+    every entry is written before it is read within a sample)."""
+    nf = (3 * n + E.S_MAX * n + 2 * n * n + 5 * n + 5 * ne + 24 + 12 + 7 * n + n * n + 2 * ne
+          + 24 + 6)
+    return np.zeros(nf), np.zeros(n, dtype=np.int64)
 
 
 def eval_rhs(cc: CompiledChain, y: np.ndarray, modes: np.ndarray, slope_z: float = 0.0,
@@ -131,19 +152,49 @@ class StreamingTwin:
     The first sample initialises the chain at static equilibrium at that rotor position
     (no start-up transient, whatever the static offset). ``advance`` then integrates each
     sample interval with the rotor face moving linearly between samples.
+
+    Each interval goes through the exact linear fast path where that is valid (healthy
+    operation: see :mod:`.linear`; ``linear_fast_path=False`` turns it off) and otherwise
+    through the compiled Rosenbrock integrator (``method``: "ros4", "rodas3" or "rodas4")
+    with event location. ``fast_path_tol_m`` is the gap error the fast path may accumulate
+    against the nonlinear model before it hands over (default 2.5 x gap_tol_m).
+
+    ``stats``: [steps, rejected steps, events, Jacobians, fast-path samples, event-location
+    steps, fast-path hand-overs, nonlinear samples] since construction.
     """
 
     def __init__(self, model: ChainModel | CompiledChain, *, use_angle: bool = True,
-                 gap_tol_m: float = 1e-10, rtol: float = 1e-6) -> None:
+                 gap_tol_m: float = 1e-10, rtol: float = 1e-6,
+                 linear_fast_path: bool = True, fast_path_tol_m: float | None = None,
+                 method: str = DEFAULT_METHOD, ctl=None) -> None:
         self.cc = model if isinstance(model, CompiledChain) else compile_chain(model)
         self.use_angle = use_angle
+        self.gap_tol_m = gap_tol_m
         self.atol = self.cc.atol(gap_tol_m)
         self.rtol = rtol
+        self.method = method
+        self._ctl = np.array([1.0, 0.0, 1.0]) if ctl is None else np.asarray(ctl, float)
+        self._tf, ns = pack_tableau(method, self._ctl)
+        self.linear_fast_path = linear_fast_path
+        self.fast_path_tol_m = 2.5 * gap_tol_m if fast_path_tol_m is None else fast_path_tol_m
         self.y: np.ndarray | None = None
         self.modes = np.zeros(len(self.cc.etype), dtype=np.int64)
-        self.hstate = np.zeros(1)
-        self.stats = np.zeros(4, dtype=np.int64)
+        self.hstate = np.zeros(3)
+        self.stats = np.zeros(8, dtype=np.int64)
         self.reinitialisations = 0
+        ax, act = active_states(self.cc, use_angle)
+        self._mf, self._mi, dims = pack_model(self.cc, ax, act)
+        self._mdims = (*dims, ns)
+        self._ocfg = (int(self.cc.gap_elem), int(self.cc.gap_kind), int(self.cc.seat_elem),
+                      len(self.cc.interface_names))
+        # fast-path state (carried across blocks): [on the path, states in use]; error
+        # estimate and last residual (one buffer)
+        self._lin_flag = np.zeros(2, dtype=np.int64)
+        self._lin_er = np.zeros(2 * self.cc.n_state)
+        self._lin_ref: tuple[np.ndarray, np.ndarray] | None = None
+        self._lin_paths: dict[float, tuple] = {}
+        self._lin_off = disabled_path(self.cc, use_angle).pack()
+        self._wf, self._wi = workspace(self.cc.n_state, len(self.cc.etype))
 
     @property
     def equilibrium_gap_m(self) -> float:
@@ -154,10 +205,38 @@ class StreamingTwin:
     def initialised(self) -> bool:
         return self.y is not None
 
+    def _init_state(self, z0_m: float, a0_rad: float) -> None:
+        self.y, self.modes = static_equilibrium(self.cc, z0_m, a0_rad, self.use_angle)
+        self.hstate[:] = 0.0
+        self._lin_flag[:] = 0
+        self._lin_er[:] = 0.0
+        ref = (self.y.copy(), self.modes.copy())
+        if self._lin_ref is None or not (np.array_equal(ref[0], self._lin_ref[0])
+                                         and np.array_equal(ref[1], self._lin_ref[1])):
+            self._lin_ref = ref
+            self._lin_paths = {}
+
+    def _lin_path(self, dt: float) -> tuple:
+        """The fast path about the last initialisation's equilibrium for this sample period
+        (built once per equilibrium and period: a pure function of both)."""
+        if not self.linear_fast_path or self._lin_ref is None:
+            return self._lin_off
+        p = self._lin_paths.get(dt)
+        if p is None:
+            try:
+                lp = build_linear_path(self.cc, self._lin_ref[0], self._lin_ref[1],
+                                       self.use_angle, dt, self.fast_path_tol_m)
+                p = lp.pack() if lp.on else self._lin_off
+            except (ValueError, np.linalg.LinAlgError):
+                p = self._lin_off
+            if len(self._lin_paths) > 8:
+                self._lin_paths.clear()
+            self._lin_paths[dt] = p
+        return p
+
     def reset(self, z0_m: float = 0.0, a0_rad: float = 0.0) -> None:
         """Re-initialise at static equilibrium with the rotor face at z0_m [m], a0_rad [rad]."""
-        self.y, self.modes = static_equilibrium(self.cc, z0_m, a0_rad, self.use_angle)
-        self.hstate[0] = 0.0
+        self._init_state(z0_m, a0_rad)
         self.reinitialisations += 1
 
     def state(self) -> dict:
@@ -166,6 +245,9 @@ class StreamingTwin:
             "y": None if self.y is None else self.y.copy(),
             "modes": self.modes.copy(),
             "h": float(self.hstate[0]),
+            "fast_path": self._lin_flag.copy(),
+            "fast_path_error": self._lin_er[:self.cc.n_state].copy(),
+            "fast_path_residual": self._lin_er[self.cc.n_state:].copy(),
         }
 
     def advance(self, t0_s: float, sample_rate_hz: float, z0_m: np.ndarray,
@@ -185,35 +267,37 @@ class StreamingTwin:
                 raise ValueError(f"angle block has {a.shape[0]} samples, axial {n}")
         if not (np.isfinite(sample_rate_hz) and sample_rate_hz > 0):
             raise ValueError(f"sample rate must be finite and > 0 Hz, got {sample_rate_hz}")
-        if not (np.all(np.isfinite(z)) and np.all(np.isfinite(a))):
+        if not (np.isfinite(z).all() and np.isfinite(a).all()):
             raise ValueError("samples must be finite (reject NaN/inf before the twin)")
         dt = 1.0 / sample_rate_hz
         nr = self.cc.n_rings
-        ni = len(self.cc.interface_names)
-        gap_ax = np.zeros(n)
-        gap_min = np.zeros(n)
-        lift = np.zeros(n)
-        cf = np.zeros(n)
-        rz = np.zeros((n, nr))
-        ic = np.zeros((n, ni), dtype=np.bool_)
-        start = 0
+        ni = self._ocfg[3]
+        gap_ax = np.empty(n)
+        gap_min = np.empty(n)
+        lift = np.empty(n)
+        cf = np.empty(n)
+        rz = np.empty((n, nr))
+        ic = np.empty((n, ni), dtype=np.bool_)
         if self.y is None and n > 0:
-            self.y, self.modes = static_equilibrium(self.cc, z[0], a[0], self.use_angle)
-            self.hstate[0] = 0.0
-            # the first sample is the equilibrium itself: run a zero-motion interval for outputs
+            # the first sample is the equilibrium itself: a zero-motion interval for outputs
+            self._init_state(z[0], a[0])
         st0 = self.stats.copy()
         status, done = E.STATUS_OK, 0
-        if n > start:
-            status, done = _call_advance(
-                self.cc, self.y, self.modes, self.hstate, dt, z, a, self.atol, self.rtol,
-                self.stats, self.use_angle, (gap_ax, gap_min, lift, cf, rz, ic),
+        if n > 0:
+            lf, li, ldims = self._lin_path(dt)
+            status, done = E.advance_samples(
+                self.y, self.modes, self.hstate, dt, z, a, self.atol, self.rtol, 200000,
+                self.stats, self._mf, self._mi, self._mdims, self.use_angle, self._ocfg, lf, li,
+                ldims, self._lin_er, self._lin_flag, self._tf, self._wf, self._wi,
+                (gap_ax, gap_min, lift, cf, rz, ic),
             )
         ok = status == E.STATUS_OK
+        if done < n:  # outputs after a failure are not defined: zero them
+            for arr in (gap_ax, gap_min, lift, cf, rz):
+                arr[done:] = 0.0
+            ic[done:] = False
         t = t0_s + np.arange(n) * dt
-        if self.cc.gap_kind == 1:
-            sep = gap_ax.copy()
-        else:
-            sep = np.zeros(n)
+        sep = gap_ax.copy() if self.cc.gap_kind == 1 else np.zeros(n)
         d = self.stats - st0
         return BlockResult(
             t_s=t, gap_m=gap_min, gap_axial_m=gap_ax, rotor_ring_liftoff_m=lift,

@@ -1,0 +1,78 @@
+rosbag2_bagfile_information:
+  compression_format: ''
+  compression_mode: ''
+  custom_data:
+    seal_monitor.generator: seal-monitor simulate
+    seal_monitor.scenario: '{"duration_s": 2.0, "sample_rate_hz": 20000.0, "block_s":
+      0.02, "seed": 1, "axial": [{"freq_hz": 200.0, "amplitude_m": 0.00025, "phase_rad":
+      0.0}], "angular": [{"freq_hz": 200.0, "amplitude_rad": 0.001, "phase_rad": 0.0}],
+      "speed_rpm": 7300.0, "runout_axial": [], "runout_angular": [], "noise_axial_m":
+      5e-08, "noise_angle_rad": 1e-06, "drift_axial_m_s": 0.0, "drift_angle_rad_s":
+      0.0, "offset_axial_m": 0.0, "offset_angle_rad": 0.0, "ramp_s": 0.2, "t0_s":
+      1700000000.0, "description": "NC-6.3 paper case (Fig. 7): 200 Hz 250 um axial
+      and 1 mrad angular, ramped in over 0.2 s, noise 0.05 um / 1 urad rms"}'
+    seal_monitor.topics: '{"axial": "/rotor/axial_displacement", "angle": "/rotor/angle"}'
+  duration:
+    nanoseconds: 1980000000
+  files:
+  - duration:
+      nanoseconds: 1980000000
+    message_count: 200
+    path: nc63_impact_200hz.mcap
+    starting_time:
+      nanoseconds_since_epoch: 1700000000020450000
+  message_count: 200
+  relative_file_paths:
+  - nc63_impact_200hz.mcap
+  ros_distro: rosbags
+  starting_time:
+    nanoseconds_since_epoch: 1700000000020450000
+  storage_identifier: mcap
+  topics_with_message_count:
+  - message_count: 100
+    topic_metadata:
+      name: /rotor/axial_displacement
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 0
+          sec: 0
+        depth: 100
+        durability: volatile
+        history: keep_last
+        lifespan:
+          nsec: 0
+          sec: 0
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 0
+          sec: 0
+        reliability: reliable
+      serialization_format: cdr
+      type: seal_monitor_msgs/msg/Waveform
+      type_description_hash: 
+        RIHS01_3100d598680315682f4c9aa371b77a8726bd6a4289d20b8a834ef44d8ebb2acb
+  - message_count: 100
+    topic_metadata:
+      name: /rotor/angle
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 0
+          sec: 0
+        depth: 100
+        durability: volatile
+        history: keep_last
+        lifespan:
+          nsec: 0
+          sec: 0
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 0
+          sec: 0
+        reliability: reliable
+      serialization_format: cdr
+      type: seal_monitor_msgs/msg/Waveform
+      type_description_hash: 
+        RIHS01_3100d598680315682f4c9aa371b77a8726bd6a4289d20b8a834ef44d8ebb2acb
+  version: 9

@@ -1,0 +1,216 @@
+"""The exact linear fast path and the reduced nonlinear integration (issue 6).
+
+The fast path steps the chain's exact discretised linearisation in healthy operation and hands
+over to the nonlinear Rosenbrock integrator before it would leave its validity region. These
+tests hold it to the nonlinear engine and to the solve_ivp reference, check that it keeps
+block-split invariance across hand-overs, and that it never steps over a mode switch.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import physics_models as pm
+from seal_monitor.physics import engine as E
+from seal_monitor.physics.freq import discretise, linearise
+from seal_monitor.physics.linear import active_states, build_linear_path
+from seal_monitor.physics.reference import reference_run
+from seal_monitor.physics.twin import StreamingTwin, eval_rhs, static_equilibrium
+
+FS = 20000.0
+FAST_PATH_TOL_M = 0.5e-9  # documented bound on the fast path's gap deviation (default twin)
+
+
+def _sine(f_hz: float, amp: float, dur_s: float, ramp_s: float = 0.0, fs: float = FS):
+    t = np.arange(int(round(dur_s * fs))) / fs
+    env = np.ones_like(t) if ramp_s <= 0 else np.where(
+        t < ramp_s, 0.5 * (1 - np.cos(np.pi * t / ramp_s)), 1.0)
+    return t, amp * env * np.sin(2 * np.pi * f_hz * t)
+
+
+def _split_run(model, z, a=None, seed=3, **kw):
+    tw = StreamingTwin(model, **kw)
+    rng = np.random.default_rng(seed)
+    parts, i = [], 0
+    while i < z.size:
+        n = int(rng.integers(1, 300))
+        parts.append(tw.advance(i / FS, FS, z[i:i + n], None if a is None else a[i:i + n]))
+        i += n
+    return tw, parts
+
+
+def test_linearisation_is_the_frequency_response_model():
+    """One implementation: the fast path's discretisation about the equilibrium at z0 = 0 is
+    freq.discretise(freq.linearise(...)) restricted to the integrated states."""
+    cc = StreamingTwin(pm.three_mass()).cc
+    y, modes = static_equilibrium(cc, 0.0, 0.0, use_tilt=False)
+    lp = build_linear_path(cc, y, modes, False, 1.0 / FS, 1e-10)
+    phi, g0, g1 = discretise(linearise(cc), 1.0 / FS)
+    idx = lp.act - 2
+    np.testing.assert_allclose(lp.phi, phi[np.ix_(idx, idx)], rtol=1e-8, atol=1e-12)
+    scale = np.max(np.abs(g0[idx]))
+    np.testing.assert_allclose(lp.g0[:, 0], g0[idx], rtol=0, atol=1e-6 * scale)
+    np.testing.assert_allclose(lp.g1[:, 0], g1[idx], rtol=0, atol=1e-6 * scale)
+
+
+@pytest.mark.parametrize("model", [pm.three_mass, pm.two_mass])
+@pytest.mark.parametrize("use_angle", [False, True])
+def test_healthy_operation_runs_on_the_fast_path_and_matches_the_nonlinear_engine(
+        model, use_angle):
+    t, z = _sine(60.0, 5e-6, 0.2)
+    a = 2e-5 * np.sin(2 * np.pi * 60.0 * t + 0.3) if use_angle else None
+    fast = StreamingTwin(model(), use_angle=use_angle)
+    rf = fast.advance(0.0, FS, z, a)
+    slow = StreamingTwin(model(), use_angle=use_angle, linear_fast_path=False)
+    rs = slow.advance(0.0, FS, z, a)
+    assert rf.ok and rs.ok
+    assert fast.stats[4] == z.size  # every sample on the fast path
+    assert rf.steps == 0 and rf.events == 0
+    assert np.max(np.abs(rf.gap_m - rs.gap_m)) < FAST_PATH_TOL_M
+    assert np.max(np.abs(rf.gap_axial_m - rs.gap_axial_m)) < FAST_PATH_TOL_M
+    assert np.max(np.abs(rf.ring_z_m - rs.ring_z_m)) < 4 * FAST_PATH_TOL_M
+    np.testing.assert_array_equal(rf.interface_contact, rs.interface_contact)
+
+
+def test_fast_path_matches_a_tight_tolerance_radau_reference():
+    t, z = _sine(200.0, 20e-6, 0.01)
+    tw = StreamingTwin(pm.three_mass(), use_angle=False)
+    r = tw.advance(0.0, FS, z)
+    assert tw.stats[4] > 0.9 * z.size
+    ref = reference_run(tw.cc, FS, z, None, use_tilt=False)
+    assert np.max(np.abs(ref["gap_axial_m"] - r.gap_axial_m)) < FAST_PATH_TOL_M
+
+
+def test_the_error_estimate_bounds_the_deviation_from_the_nonlinear_engine():
+    """Larger vibration (800 Hz, 40 um: the film and seat nonlinearities matter): the fast
+    path hands over whenever its error estimate reaches the budget, so the deviation from
+    the nonlinear engine stays within it."""
+    t, z = _sine(800.0, 40e-6, 0.05)
+    fast = StreamingTwin(pm.three_mass(), use_angle=False)
+    rf = fast.advance(0.0, FS, z)
+    rs = StreamingTwin(pm.three_mass(), use_angle=False, linear_fast_path=False).advance(
+        0.0, FS, z)
+    assert rf.rotor_ring_liftoff_m.max() == 0.0
+    assert np.max(np.abs(rf.gap_axial_m - rs.gap_axial_m)) < FAST_PATH_TOL_M
+
+
+def test_block_split_invariance_across_fast_path_hand_overs():
+    """Healthy, then impacts (the fast path hands over), then healthy again (it takes over
+    again): the result is the same however the samples are split into blocks."""
+    fs = FS
+    t = np.arange(int(0.12 * fs)) / fs
+    amp = np.where((t > 0.03) & (t < 0.06), 150e-6, 5e-6)
+    f = np.where((t > 0.03) & (t < 0.06), 800.0, 60.0)
+    z = amp * np.sin(2 * np.pi * np.cumsum(f) / fs)
+    whole_tw = StreamingTwin(pm.three_mass(), use_angle=False)
+    whole = whole_tw.advance(0.0, fs, z)
+    assert whole.events > 0 and whole_tw.stats[6] > 0  # hand-overs happened
+    assert whole_tw.stats[4] > z.size // 3  # and the fast path carried a good part
+    for seed in (1, 2):
+        _, parts = _split_run(pm.three_mass(), z, use_angle=False, seed=seed)
+        np.testing.assert_array_equal(np.concatenate([p.gap_m for p in parts]), whole.gap_m)
+        np.testing.assert_array_equal(
+            np.concatenate([p.rotor_ring_liftoff_m for p in parts]),
+            whole.rotor_ring_liftoff_m)
+        np.testing.assert_array_equal(np.concatenate([p.ring_z_m for p in parts]),
+                                      whole.ring_z_m)
+
+
+def test_fast_path_hands_over_before_any_mode_switch():
+    """A vibration growing slowly through the rotor ring's lift-off threshold: every event
+    (contact or stick/slip switch) happens on a nonlinearly integrated sample, and the result
+    follows the nonlinear engine's."""
+    t, z = _sine(700.0, 150e-6, 0.05, ramp_s=0.05)
+    fast = StreamingTwin(pm.three_mass(), use_angle=False)
+    n_events = []
+    lin_before = []
+    for i in range(z.size):
+        ev0, lin0 = fast.stats[2], fast.stats[4]
+        fast.advance(t[i], FS, z[i:i + 1])
+        n_events.append(fast.stats[2] - ev0)
+        lin_before.append(fast.stats[4] - lin0)
+    n_events = np.array(n_events)
+    on_fast = np.array(lin_before) == 1
+    assert n_events.sum() > 0
+    assert not np.any(n_events[on_fast])  # no event was handled on the fast path
+    # in the nominal modes the fast path kept the seat closed, as the nonlinear engine does
+    slow = StreamingTwin(pm.three_mass(), use_angle=False, linear_fast_path=False)
+    rs = slow.advance(0.0, FS, z)
+    first = int(np.argmax(rs.rotor_ring_liftoff_m > 0))
+    assert first > 0
+    rf = StreamingTwin(pm.three_mass(), use_angle=False).advance(0.0, FS, z)
+    assert int(np.argmax(rf.rotor_ring_liftoff_m > 0)) == first
+    assert np.max(np.abs(rf.gap_axial_m[:first] - rs.gap_axial_m[:first])) < FAST_PATH_TOL_M
+
+
+def test_friction_sticks_on_the_fast_path_and_slips_off_it():
+    """Contact seal with O-ring friction: a vibration too small to overcome the friction
+    stays on the fast path (stuck is linear); a larger one slips, and the slip is handled by
+    the nonlinear integrator with events."""
+    m = pm.contact_seal(friction_n=100.0)
+    _, z = _sine(60.0, 0.5e-6, 0.05)
+    tw = StreamingTwin(m, use_angle=False)
+    r = tw.advance(0.0, FS, z)
+    assert tw.stats[4] == z.size and r.events == 0
+    rs = StreamingTwin(m, use_angle=False, linear_fast_path=False).advance(0.0, FS, z)
+    assert np.max(np.abs(r.ring_z_m - rs.ring_z_m)) < 4 * FAST_PATH_TOL_M
+    _, z = _sine(60.0, 20e-6, 0.05)
+    tw = StreamingTwin(m, use_angle=False)
+    r = tw.advance(0.0, FS, z)
+    assert r.events > 0 and tw.stats[7] > 0
+
+
+def test_tilt_states_left_out_while_the_tilt_is_at_rest():
+    """With the angle in use but zero (no angle stream), the tilt equations stay at rest:
+    integrating only the axial states gives what the axial-only twin gives."""
+    t, z = _sine(800.0, 150e-6, 0.01)
+    with_angle = StreamingTwin(pm.three_mass(), use_angle=True).advance(0.0, FS, z, None)
+    axial = StreamingTwin(pm.three_mass(), use_angle=False).advance(0.0, FS, z)
+    assert with_angle.events == axial.events > 0
+    np.testing.assert_allclose(with_angle.gap_m, axial.gap_m, rtol=0, atol=1e-13)
+
+
+@pytest.mark.parametrize("method", ["rodas3", "ros4", "rodas4"])
+def test_every_rosenbrock_method_matches_the_radau_reference_with_impacts(method):
+    t, z = _sine(800.0, 150e-6, 0.004)
+    tw = StreamingTwin(pm.three_mass(), use_angle=False, method=method)
+    r = tw.advance(0.0, FS, z)
+    assert r.events >= 2
+    ref = reference_run(tw.cc, FS, z, None, use_tilt=False)
+    assert np.max(np.abs(ref["gap_axial_m"] - r.gap_axial_m)) < 2e-9
+    assert np.max(np.abs(ref["liftoff_m"] - r.rotor_ring_liftoff_m)) < 5e-9
+
+
+@pytest.mark.parametrize("modes_fric", [0, 1, -1])
+def test_jacobian_of_contact_seal_with_friction(modes_fric):
+    """The analytic Jacobian the Rosenbrock steps and the linearisation use, for the contact
+    seal with friction in each mode (stuck, slipping either way)."""
+    cc = StreamingTwin(pm.contact_seal(friction_n=100.0)).cc
+    y, modes = static_equilibrium(cc, 1e-6, 1e-4)
+    modes = modes.copy()
+    modes[cc.etype == E.FRICTION] = modes_fric
+    rng = np.random.default_rng(2)
+    y = y + rng.normal(size=y.size) * cc.atol() * 100
+    _, jac = eval_rhs(cc, y, modes, 0.02, 0.001)
+    jn = np.zeros_like(jac)
+    for j in range(y.size):
+        h = max(abs(y[j]) * 1e-6, cc.atol()[j] * 1e-2)
+        yp, ym = y.copy(), y.copy()
+        yp[j] += h
+        ym[j] -= h
+        jn[:, j] = (eval_rhs(cc, yp, modes, 0.02, 0.001)[0]
+                    - eval_rhs(cc, ym, modes, 0.02, 0.001)[0]) / (2 * h)
+    scale = np.abs(jn) + 1e-3 * np.max(np.abs(jn), axis=1, keepdims=True) + 1e-30
+    assert np.max(np.abs(jac - jn) / scale) < 1e-5
+
+
+def test_active_states_put_the_axial_states_first():
+    cc = StreamingTwin(pm.three_mass(friction_n=50.0)).cc
+    ax, act = active_states(cc, True)
+    nr = cc.n_rings
+    assert list(act[:ax.size]) == list(ax)
+    assert 0 not in act and 1 not in act  # the rotor face is driven, never integrated
+    assert set(range(2, 2 + 2 * nr)) <= set(ax)
+    assert set(range(2 + 2 * nr, 2 + 4 * nr)).isdisjoint(ax)
+    assert len(set(act)) == act.size == cc.n_state - 2
