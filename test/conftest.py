@@ -36,6 +36,8 @@ def pytest_configure(config: pytest.Config) -> None:
     _tmp_root = Path(tempfile.mkdtemp(prefix="seal_monitor-pytest-"))
     _claim = claim_domain_id()
     env = isolated_dds_env(_claim.domain_id, _tmp_root / "ros_log")
+    # nodes started without a state_file keep their alarm state under $ROS_HOME: the session's
+    env["ROS_HOME"] = str(_tmp_root / "ros_home")
     for name in list(os.environ):
         if name not in env:
             del os.environ[name]

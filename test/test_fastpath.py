@@ -214,3 +214,26 @@ def test_active_states_put_the_axial_states_first():
     assert set(range(2, 2 + 2 * nr)) <= set(ax)
     assert set(range(2 + 2 * nr, 2 + 4 * nr)).isdisjoint(ax)
     assert len(set(act)) == act.size == cc.n_state - 2
+
+
+def test_angle_stream_appearing_midway_keeps_the_fast_path_and_block_split_invariance():
+    """use_angle with no angle first (the tilt at rest: axial states only), then an angle
+    stream: the fast path takes the tilt block on, the result does not depend on the block
+    split, and it stays within the budget of the nonlinear engine."""
+    t, z = _sine(60.0, 5e-6, 0.1)
+    a = np.where(t >= 0.05, 2e-5 * np.sin(2 * np.pi * 60.0 * (t - 0.05)), 0.0)
+    whole_tw = StreamingTwin(pm.three_mass(), use_angle=True)
+    whole = whole_tw.advance(0.0, FS, z, a)
+    assert whole_tw.stats[4] > 0.95 * z.size
+    tw = StreamingTwin(pm.three_mass(), use_angle=True)
+    rng = np.random.default_rng(5)
+    parts, i = [], 0
+    while i < z.size:
+        n = int(rng.integers(1, 300))
+        ai = None if t[min(i + n, z.size) - 1] < 0.05 else a[i:i + n]
+        parts.append(tw.advance(i / FS, FS, z[i:i + n], ai))
+        i += n
+    np.testing.assert_array_equal(np.concatenate([p.gap_m for p in parts]), whole.gap_m)
+    slow = StreamingTwin(pm.three_mass(), use_angle=True, linear_fast_path=False).advance(
+        0.0, FS, z, a)
+    assert np.max(np.abs(whole.gap_m - slow.gap_m)) < FAST_PATH_TOL_M

@@ -19,6 +19,12 @@ Bodies: 0 = rotor face (kinematic), 1..N = rings, N+1 = housing (fixed). Interfa
 body k and body k+1. An element's relative coordinates are the compression
 c = z_k - z_{k+1} [m] and the relative tilt b = a_k - a_{k+1} [rad]; its force f [N] is
 positive when it pushes the two bodies apart (compressive), its moment m [N m] likewise.
+
+Integration (docs/performance.md): each sample interval goes either through the exact linear
+fast path (advance_samples / _lin_sample, with physics/linear.py) or through a Rosenbrock method
+in the KPP form (Rodas4 by default; ROS4, Rodas3) over the states in use only, the rotor face
+coordinates moving exactly linearly, with event location (integrate_interval). The compiled
+loops carry no reference counting (see _bw) and allocate nothing.
 """
 
 from __future__ import annotations
@@ -1079,6 +1085,8 @@ def _lin_sample(y, modes, dt, zk, ak, sz, sa, use_tilt, tilt, mdl, gap_elem, gap
     m = l_nax if (l_dec and not tilt) else l_na
     ev_tilt = use_tilt and m > l_nax
     entering = lin_ok and (flag[0] == 0 or flag[1] != m)
+    # on the path with fewer states (the tilt just came into use): keep their error estimate
+    keep = flag[1] if (entering and flag[0] == 1 and flag[1] < m) else 0
     if entering:
         flag[0] = 0
         lin_ok = _lin_margins_ok(y, sz, sa, dt, ev_tilt, nr, et, ei, ep, eq, gap_elem,
@@ -1150,7 +1158,7 @@ def _lin_sample(y, modes, dt, zk, ak, sz, sa, use_tilt, tilt, mdl, gap_elem, gap
                         acc += l_wdc[o, i] * r_prev[i]
                 if not (abs(acc) <= 0.5 * l_bud[o]):
                     lin_ok = False
-            for i in range(m):
+            for i in range(keep, m):
                 e_est[i] = 0.0
         else:
             for ii in range(l_nnl):
