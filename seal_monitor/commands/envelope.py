@@ -79,9 +79,10 @@ def run(args: argparse.Namespace) -> int:
         gmin = np.array([r.gap_min_m for r in rs], float).reshape(na, nf) * 1e6
         ax.pcolormesh(args.freq, np.array(args.amp) * 1e6, lvl, cmap="RdYlGn_r", vmin=0,
                       vmax=2, shading="nearest")
-        cs = ax.contour(args.freq, np.array(args.amp) * 1e6, gmin, colors="k",
-                        linewidths=0.6)
-        ax.clabel(cs, fontsize=7, fmt="%.1f um")
+        if nf >= 2 and na >= 2 and np.isfinite(gmin).any():
+            cs = ax.contour(args.freq, np.array(args.amp) * 1e6, gmin, colors="k",
+                            linewidths=0.6)
+            ax.clabel(cs, fontsize=7, fmt="%.1f um")
         ax.set_title(f"{p}: worst alarm (green none, yellow ALERT, red DANGER)\n"
                      "contours: minimum gap", fontsize=9)
         ax.set_xlabel("axial vibration frequency [Hz]")
