@@ -157,7 +157,11 @@ class StreamingTwin:
     operation: see :mod:`.linear`; ``linear_fast_path=False`` turns it off) and otherwise
     through the compiled Rosenbrock integrator (``method``: "ros4", "rodas3" or "rodas4")
     with event location. ``fast_path_tol_m`` is the gap error the fast path may accumulate
-    against the nonlinear model before it hands over (default 2.5 x gap_tol_m).
+    against the nonlinear model before it hands over (default 2.5 x gap_tol_m). ``ctl``
+    (for experiments): step-size control [predictive controller on (1) / off (0), restart
+    after an event at this fraction of the step that held it (0: the step to the event),
+    start each interval from the step wanted before the last one was cut to the interval's
+    end (1) or not (0)]; default [1, 0, 1].
 
     ``stats``: [steps, rejected steps, events, Jacobians, fast-path samples, event-location
     steps, fast-path hand-overs, nonlinear samples] since construction.
