@@ -157,7 +157,7 @@ def run_twin(cc, z: np.ndarray, a: np.ndarray | None, *, use_angle: bool, block:
             outs.append(tw.advance(i / FS_HZ, FS_HZ, z[i:i + block],
                                    None if a is None else a[i:i + block]))
         w1, c1 = time.perf_counter(), time.thread_time()
-        stats = np.zeros(8, dtype=np.int64)
+        stats = np.zeros(9, dtype=np.int64)
         stats[:tw.stats.size] = tw.stats
         r = Run(z.size - 1, w1 - w0, c1 - c0, stats,
                 np.concatenate([o.gap_m for o in outs]),

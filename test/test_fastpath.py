@@ -237,3 +237,60 @@ def test_angle_stream_appearing_midway_keeps_the_fast_path_and_block_split_invar
     slow = StreamingTwin(pm.three_mass(), use_angle=True, linear_fast_path=False).advance(
         0.0, FS, z, a)
     assert np.max(np.abs(whole.gap_m - slow.gap_m)) < FAST_PATH_TOL_M
+
+
+def test_interval_recursion_sums_the_per_sample_trapezoidal_recursion():
+    """Phi^c, Ga_c, Gb_c reproduce c steps of e[j+1] = Phi e[j] + Gam (r[j] + r[j+1]) / 2 with
+    the residual linear from r[0] to r[c], for every c up to K."""
+    from seal_monitor.physics.linear import _interval_recursions
+
+    rng = np.random.default_rng(7)
+    n = 5
+    phi = 0.3 * rng.standard_normal((n, n))
+    gam = rng.standard_normal((n, n))
+    pk, ga, gb = _interval_recursions(phi, gam, 6)
+    for c in range(1, 7):
+        e0, r0, rc = rng.standard_normal(n), rng.standard_normal(n), rng.standard_normal(n)
+        e = e0.copy()
+        for j in range(c):
+            rj = r0 + (rc - r0) * j / c
+            rj1 = r0 + (rc - r0) * (j + 1) / c
+            e = phi @ e + gam @ (rj + rj1) / 2
+        np.testing.assert_allclose(pk[c - 1] @ e0 + ga[c - 1] @ r0 + gb[c - 1] @ rc, e,
+                                   rtol=1e-12, atol=1e-12)
+
+
+def test_residual_evaluated_sparsely_in_healthy_operation_without_losing_accuracy():
+    """Healthy operation inside the trust region: the residual is evaluated every K-th sample
+    only, and the result stays as close to the nonlinear engine as with an evaluation at every
+    sample. Outside it (800 Hz / 40 um from rest) every fast-path sample is evaluated."""
+    t, z = _sine(60.0, 5e-6, 0.2)
+    sparse = StreamingTwin(pm.three_mass(), use_angle=False)
+    dense = StreamingTwin(pm.three_mass(), use_angle=False, fast_path_check_s=0.0)
+    slow = StreamingTwin(pm.three_mass(), use_angle=False, linear_fast_path=False)
+    rs, rd, rn = (tw.advance(0.0, FS, z) for tw in (sparse, dense, slow))
+    k = sparse.fast_path_check_every(1.0 / FS)
+    assert k == 4 and dense.fast_path_check_every(1.0 / FS) == 1
+    assert sparse.stats[4] == dense.stats[4] == z.size
+    assert dense.stats[8] >= z.size - 1
+    assert sparse.stats[8] <= z.size / k + 10  # (+ the first few, one sample apart)
+    assert np.max(np.abs(rs.gap_axial_m - rn.gap_axial_m)) < FAST_PATH_TOL_M
+    assert np.max(np.abs(rs.gap_axial_m - rd.gap_axial_m)) < 0.1 * FAST_PATH_TOL_M
+    t, z = _sine(800.0, 40e-6, 0.01)
+    tw = StreamingTwin(pm.three_mass(), use_angle=False)
+    tw.advance(0.0, FS, z)
+    assert tw.stats[8] >= tw.stats[4]  # (entering evaluates at the start too)
+
+
+def test_trust_region_is_where_the_residual_is_small():
+    """The trust region comes from the model: a larger budget widens it, and a contact seal
+    (no gas film gap) has none."""
+    cc = StreamingTwin(pm.three_mass()).cc
+    y, modes = static_equilibrium(cc, 0.0, 0.0, use_tilt=False)
+    tight = build_linear_path(cc, y, modes, False, 1.0 / FS, 1e-10, 4).trust
+    loose = build_linear_path(cc, y, modes, False, 1.0 / FS, 1e-8, 4).trust
+    assert 0 < tight[1] < loose[1]
+    assert tight[2] == pytest.approx(2 * np.pi * 1000.0 * tight[1])
+    cc = StreamingTwin(pm.contact_seal()).cc
+    y, modes = static_equilibrium(cc, 0.0, 0.0, use_tilt=False)
+    assert build_linear_path(cc, y, modes, False, 1.0 / FS, 1e-10, 4).trust[1] < 0

@@ -1060,17 +1060,28 @@ def _lin_margins_ok(y, sz, sa, dt, use_tilt, nr, et, ei, ep, eq, gap_elem, gap_k
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def _lin_in_trust(y, sz, nr, ei, gap_elem, tr):
+    """Is the gap element's axial compression within tr[1] [m] of its value tr[0] at the
+    linearisation point, and its rate within tr[2] [m/s]? (The region in which the fast
+    path may evaluate its residual only every few samples; tr[1] = 0: nowhere.)"""
+    k = ei[gap_elem]
+    za, va, _, _ = _kin(y, nr, k, sz, 0.0)
+    zb, vb, _, _ = _kin(y, nr, k + 1, sz, 0.0)
+    return abs(za - zb - tr[0]) <= tr[1] and abs(va - vb) <= tr[2]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def _lin_sample(y, modes, dt, zk, ak, sz, sa, use_tilt, tilt, mdl, gap_elem, gap_kind, lin,
                 linst, lws, stats):
     """One sample interval on the exact linear fast path, where that is valid (see
     advance_samples). Returns True if taken; otherwise y is unchanged and the caller
     integrates the interval nonlinearly. Inlined into the sample loop."""
     nr, mass, inertia, pfo, pmo, et, ei, ep, eq, etb, ty, tdy, tx0, tdx, tn = mdl
-    l_on, l_act, l_na, l_nax, l_dec, l_phi, l_g0, l_g1, l_a, l_b0, l_b1, l_gam, l_yref, \
-        l_uref, l_fref, l_cout, l_bud, l_wdc, l_gref, l_nom, l_nl, l_nnl, c_et, c_ei, c_ep, \
-        c_eq, c_etb, c_nom, l_etilt = lin
+    l_on, l_act, l_na, l_nax, l_dec, l_phi, l_g0, l_g1, l_a, l_b0, l_b1, l_ga, l_gb, \
+        l_phik, l_wk, l_tr, l_yref, l_uref, l_fref, l_cout, l_bud, l_wdc, l_gref, l_nom, \
+        l_nl, l_nnl, c_et, c_ei, c_ep, c_eq, c_etb, c_nom, l_etilt, l_k = lin
     flag, e_est, r_prev = linst
-    fcn, jac, elem_f, elem_m, lp, asp, ysave, xk, xn, rbar, r_new, e_new = lws
+    fcn, jac, elem_f, elem_m, lp, asp, ysave, xk, xn, _rbar, r_new, e_new = lws
     ne = et.shape[0]
     n = y.shape[0]
     nout = l_cout.shape[0]
@@ -1087,6 +1098,12 @@ def _lin_sample(y, modes, dt, zk, ak, sz, sa, use_tilt, tilt, mdl, gap_elem, gap
     entering = lin_ok and (flag[0] == 0 or flag[1] != m)
     # on the path with fewer states (the tilt just came into use): keep their error estimate
     keep = flag[1] if (entering and flag[0] == 1 and flag[1] < m) else 0
+    # samples on the path since its residual was last evaluated, and the interval to the next
+    # evaluation (1, or l_k samples while the error estimate is well inside the budget)
+    cnt = 0 if entering else flag[2]
+    nxt = 1 if entering else flag[3]
+    nxt_new = 1
+    chk = False
     if entering:
         flag[0] = 0
         lin_ok = _lin_margins_ok(y, sz, sa, dt, ev_tilt, nr, et, ei, ep, eq, gap_elem,
@@ -1129,7 +1146,12 @@ def _lin_sample(y, modes, dt, zk, ak, sz, sa, use_tilt, tilt, mdl, gap_elem, gap
                                    gap_kind, l_gref, l_nom):
                 lin_ok = False
                 continue
+            cnt += 1
+            chk = cnt >= nxt or not _lin_in_trust(y, sz, nr, ei, gap_elem, l_tr)
+            if not chk:
+                continue  # no residual evaluation at this sample
         # the residual's model: the chain with only its nonlinear elements (c_*)
+        stats[8] += 1
         _eval_inl(y, sz, sa, c_nom, False, fcn, jac, nr, mass, inertia, pfo, pmo, c_et, c_ei,
                   c_ep, c_eq, c_etb, ty, tdy, tx0, tdx, tn, ev_tilt, elem_f, elem_m, lp, asp)
         e0 = y[0] - l_uref[0]
@@ -1161,10 +1183,10 @@ def _lin_sample(y, modes, dt, zk, ak, sz, sa, use_tilt, tilt, mdl, gap_elem, gap
             for i in range(keep, m):
                 e_est[i] = 0.0
         else:
-            for ii in range(l_nnl):
-                i = l_nl[ii]
-                rbar[i] = 0.5 * (r_prev[i] + r_new[i])
+            # over the c = cnt samples since the last evaluation (residual linear in
+            # between): e[k+c] = Phi^c e[k] + Ga_c r[k] + Gb_c r[k+c] (see linear.py)
             # (the tilt block's error stays zero where no residual falls on it)
+            c1 = cnt - 1
             me = m if (l_etilt or not l_dec) else (l_nax if l_nax < m else m)
             for i in range(me):
                 jlo = 0
@@ -1174,28 +1196,49 @@ def _lin_sample(y, modes, dt, zk, ak, sz, sa, use_tilt, tilt, mdl, gap_elem, gap
                     jhi = l_nax if i < l_nax else m
                 acc = 0.0
                 for j in range(jlo, jhi):
-                    acc += l_phi[i, j] * e_est[j]
+                    acc += l_phik[c1, i, j] * e_est[j]
                 for ii in range(l_nnl):
                     j = l_nl[ii]
                     if j < m:
-                        acc += l_gam[i, j] * rbar[j]
+                        acc += l_ga[c1, i, j] * r_prev[j] + l_gb[c1, i, j] * r_new[j]
                 e_new[i] = acc
             for i in range(me, m):
                 e_new[i] = 0.0
+            # within the budget; and the next evaluation l_k samples on only inside the trust
+            # region and while the error now, plus that of the residual held over them, plus
+            # that of its last change repeated (scaled to l_k samples), is within half of it
+            long_ok = l_k > 1 and _lin_in_trust(y, sz, nr, ei, gap_elem, l_tr)
             for o in range(nout):
                 acc = 0.0
                 for i in range(m):
                     acc += l_cout[o, i] * e_new[i]
                 if not (abs(acc) <= l_bud[o]):
                     lin_ok = False
+                if long_ok:
+                    held = 0.0
+                    chg = 0.0
+                    for ii in range(l_nnl):
+                        i = l_nl[ii]
+                        if i < m:
+                            held += l_wk[o, i] * r_new[i]
+                            chg += l_wk[o, i] * (r_new[i] - r_prev[i])
+                    if not (abs(acc) + abs(held) + abs(chg) * (l_k / cnt) <= 0.5 * l_bud[o]):
+                        long_ok = False
+            if long_ok:
+                nxt_new = l_k
     if lin_ok:
-        for i in range(m):
-            e_est[i] = e_new[i]
-        for ii in range(l_nnl):
-            i = l_nl[ii]
-            r_prev[i] = r_new[i]
+        if chk:
+            for i in range(m):
+                e_est[i] = e_new[i]
+            for ii in range(l_nnl):
+                i = l_nl[ii]
+                r_prev[i] = r_new[i]
+            cnt = 0
+            nxt = nxt_new
         flag[0] = 1
         flag[1] = m
+        flag[2] = cnt
+        flag[3] = nxt
         stats[4] += 1
     else:
         flag[0] = 0
@@ -1266,7 +1309,8 @@ def advance_samples(y, modes, hstate, dt, z_in, a_in, atol, rtol, max_steps, sta
     o3 = _bw(o3)
     o4 = _bw(o4)
     o5 = _bw(o5)
-    l_on, l_na, l_nax, l_dec, l_nnl, l_nout, n, nec, l_etilt = ldims
+    l_on, l_na, l_nax, l_dec, l_nnl, l_nout, n, nec, l_etilt, l_k = ldims
+    lkk = l_k if l_k > 1 else 1
     lf = _bw(lf)
     li = _bw(li)
     o = 0
@@ -1276,7 +1320,11 @@ def advance_samples(y, modes, hstate, dt, z_in, a_in, atol, rtol, max_steps, sta
     l_af, o = _carve(lf, o, l_na * l_na)
     l_b0f, o = _carve(lf, o, l_na * 2)
     l_b1f, o = _carve(lf, o, l_na * 2)
-    l_gamf, o = _carve(lf, o, l_na * l_na)
+    l_gaf, o = _carve(lf, o, lkk * l_na * l_na)
+    l_gbf, o = _carve(lf, o, lkk * l_na * l_na)
+    l_phikf, o = _carve(lf, o, lkk * l_na * l_na)
+    l_wkf, o = _carve(lf, o, l_nout * l_na)
+    l_tr, o = _carve(lf, o, 3)
     l_yref, o = _carve(lf, o, n)
     l_uref, o = _carve(lf, o, 2)
     l_fref, o = _carve(lf, o, l_na)
@@ -1296,10 +1344,12 @@ def advance_samples(y, modes, hstate, dt, z_in, a_in, atol, rtol, max_steps, sta
     c_nom, o = _carve(li, o, nec)
     lin = (l_on, l_act, l_na, l_nax, l_dec, phif.reshape((l_na, l_na)),
            l_g0f.reshape((l_na, 2)), l_g1f.reshape((l_na, 2)), l_af.reshape((l_na, l_na)),
-           l_b0f.reshape((l_na, 2)), l_b1f.reshape((l_na, 2)), l_gamf.reshape((l_na, l_na)),
+           l_b0f.reshape((l_na, 2)), l_b1f.reshape((l_na, 2)), l_gaf.reshape((lkk, l_na, l_na)),
+           l_gbf.reshape((lkk, l_na, l_na)), l_phikf.reshape((lkk, l_na, l_na)),
+           l_wkf.reshape((l_nout, l_na)), l_tr,
            l_yref, l_uref, l_fref, l_coutf.reshape((l_nout, l_na)), l_bud,
            l_wdcf.reshape((l_nout, l_na)), l_gref, l_nom, l_nl, l_nnl, c_et, c_ei,
-           c_epf.reshape((nec, NPAR)), c_eq, c_etb, c_nom, l_etilt)
+           c_epf.reshape((nec, NPAR)), c_eq, c_etb, c_nom, l_etilt, l_k)
     lsf = _bw(lsf)
     e_est = lsf[0:n]
     r_prev = lsf[n:2 * n]

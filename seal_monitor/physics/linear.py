@@ -19,9 +19,20 @@ Validity is checked every sample, in the compiled loop (``engine._lin_step``):
   period away from zero, and the faces must stay clear of asperity contact the same way;
 - the running first-order estimate of the linear path's own error, driven by the residual the
   linearisation leaves out (``r = f(y) - f_lin(y)``, evaluated with the compiled right-hand
-  side at the end of every sample), ``e[k+1] = Phi e[k] + Gam (r[k] + r[k+1]) / 2``, must keep
-  the gap (axial and minimum, with tilt) within ``budget_m`` and each ring's displacement
-  within four times that.
+  side at the end of every K-th sample on the path, K = ``check_every``), must keep the gap
+  (axial and minimum, with tilt) within ``budget_m`` and each ring's displacement within four
+  times that. The residual is evaluated every sample, and only every K-th while the error
+  estimate, plus what the residual held over the next K samples would add, plus what its
+  last change repeated over them would add, is within half the budget (so in healthy
+  operation; near the budget every sample, as with K = 1). Between two evaluations K
+  samples apart the residual is taken to vary linearly, so over them
+
+      e[k+K] = Phi^K e[k] + Ga r[k] + Gb r[k+K],
+      Ga = sum_j Phi^(K-1-j) Gam (1 - (j + 1/2) / K),  Gb = sum_j Phi^(K-1-j) Gam (j + 1/2) / K,
+
+  the per-sample trapezoidal recursion ``e[k+1] = Phi e[k] + Gam (r[k] + r[k+1]) / 2``
+  summed over the interval (K = 1 is that recursion). The residual costs a film evaluation
+  (a logarithm and three exponentials); the margins below are cheap and checked every sample.
 
 A sample that fails is integrated by the nonlinear Rosenbrock integrator from the same state
 (the linear step is discarded); the path is entered again only where the residual, carried to
@@ -71,7 +82,11 @@ class LinearPath:
     """Arrays of the linear fast path for the compiled loop (see ``pack``).
 
     a, b0, b1, f_ref: the linearisation of the nonlinear elements alone (rows nl_rows), for
-    the residual; phi, g0, g1, gam: the exact discretisation of the whole linearised chain.
+    the residual; phi, g0, g1, gam: the exact discretisation of the whole linearised chain;
+    phi_k, gam_a, gam_b: the error estimate's recursion over 1 .. check_every samples
+    (stacked; see the module docstring); w_k: the budgeted outputs' error from a residual
+    held over check_every samples; trust: where the residual may go unevaluated between
+    (see ``_trust_region``).
     """
 
     act: np.ndarray
@@ -84,6 +99,12 @@ class LinearPath:
     b0: np.ndarray
     b1: np.ndarray
     gam: np.ndarray
+    phi_k: np.ndarray
+    gam_a: np.ndarray
+    gam_b: np.ndarray
+    w_k: np.ndarray
+    check_every: int
+    trust: np.ndarray
     y_ref: np.ndarray
     u_ref: np.ndarray
     f_ref: np.ndarray
@@ -107,7 +128,8 @@ class LinearPath:
         cc = self.cc
         lf = np.concatenate([self.phi.ravel(), self.g0.ravel(), self.g1.ravel(),
                              self.a.ravel(), self.b0.ravel(), self.b1.ravel(),
-                             self.gam.ravel(), self.y_ref, self.u_ref, self.f_ref,
+                             self.gam_a.ravel(), self.gam_b.ravel(), self.phi_k.ravel(),
+                             self.w_k.ravel(), self.trust, self.y_ref, self.u_ref, self.f_ref,
                              self.c_out.ravel(), self.budget, self.w_dc.ravel(), self.g_ref,
                              cc.epar[nle].ravel()])
         li = np.concatenate([self.act, self.modes_ref, self.nl_rows, cc.etype[nle],
@@ -117,7 +139,7 @@ class LinearPath:
         e_tilt = bool(np.any(self.nl_rows >= self.n_axial)) or not self.decoupled
         dims = (bool(self.on), na, int(self.n_axial), bool(self.decoupled),
                 int(self.nl_rows.size), int(self.c_out.shape[0]), int(self.y_ref.size),
-                int(nle.size), e_tilt)
+                int(nle.size), e_tilt, int(self.check_every))
         return lf, li, dims
 
 
@@ -176,11 +198,88 @@ def _tilt_is_linear(cc: CompiledChain, y_ref: np.ndarray, modes_ref: np.ndarray,
     return True
 
 
+def _interval_recursions(phi: np.ndarray, gam: np.ndarray, kk: int
+                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(Phi^c, Ga_c, Gb_c) for c = 1 .. kk, stacked: the trapezoidal error recursion
+    e[j+1] = Phi e[j] + Gam (r[j] + r[j+1]) / 2 summed over c samples with the residual
+    linear from r[0] to r[c]: e[c] = Phi^c e[0] + Ga_c r[0] + Gb_c r[c]."""
+    na = phi.shape[0]
+    pk = np.zeros((kk, na, na))
+    ga = np.zeros((kk, na, na))
+    gb = np.zeros((kk, na, na))
+    pw = [np.eye(na)]
+    for _ in range(kk):
+        pw.append(phi @ pw[-1])
+    for c in range(1, kk + 1):
+        pk[c - 1] = pw[c]
+        for j in range(c):
+            pg = pw[c - 1 - j] @ gam
+            # (r[j] + r[j+1]) / 2 = r[0] (1 - w) + r[c] w, w = (j + 1/2) / c
+            w = (j + 0.5) / c
+            ga[c - 1] += (1.0 - w) * pg
+            gb[c - 1] += w * pg
+    return pk, ga, gb
+
+
+def _trust_region(cc: CompiledChain, y_ref: np.ndarray, modes_ref: np.ndarray, act: np.ndarray,
+                  nl: np.ndarray, a_p: np.ndarray, f_p: np.ndarray, w_dc: np.ndarray,
+                  budget: np.ndarray, use_tilt: bool, et_nl: np.ndarray) -> np.ndarray:
+    """[c_ref, dc, dv]: the gap element's compression at the linearisation point [m] and how
+    far from it [m] (and at what rate [m/s]) the linearisation's residual, carried to its
+    steady-state output error, stays within 1/8 of the budget: probed with the compiled
+    right-hand side by moving the ring(s) either side of the gap by +-dc at +-dv = 2 pi
+    1 kHz dc. Only for a gas-film gap ([.., -1, -1]: nowhere otherwise)."""
+    ge = int(cc.gap_elem)
+    nr = cc.n_rings
+    k = int(cc.eiface[ge])
+    za = y_ref[0] if k == 0 else y_ref[2 + k - 1]
+    zb = 0.0 if k + 1 == nr + 1 else y_ref[2 + k]
+    c_ref = float(za - zb)
+    if cc.gap_kind != 0 or cc.etype[ge] != E.GAS_FILM:
+        return np.array([c_ref, -1.0, -1.0])
+    w = 2 * np.pi * 1000.0
+
+    def worst(dc: float) -> float:
+        out = 0.0
+        for body, sgn in ((k, 1.0), (k + 1, -1.0)):
+            if not 1 <= body <= nr:
+                continue
+            for sc, sv in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
+                y = y_ref.copy()
+                y[2 + body - 1] += sgn * sc * dc
+                y[2 + nr + body - 1] += sgn * sv * w * dc
+                f1, _ = _rhs(cc, y, modes_ref, 0.0, 0.0, use_tilt, et_nl)
+                x = (y - y_ref)[act]
+                r = np.zeros(act.size)
+                r[nl] = f1[act[nl]] - (f_p[nl] + a_p[nl] @ x)
+                out = max(out, float(np.max(np.abs(w_dc @ r) / budget)))
+        return out
+
+    hi = 0.1 * max(float(cc.equilibrium_gap_m), 1e-7)
+    lo = hi * 1e-6
+    if worst(hi) <= 0.125:
+        lo = hi
+    elif worst(lo) > 0.125:
+        return np.array([c_ref, -1.0, -1.0])
+    else:
+        while hi / lo > 1.05:  # bisection in the logarithm
+            mid = np.sqrt(lo * hi)
+            if worst(mid) <= 0.125:
+                lo = mid
+            else:
+                hi = mid
+    return np.array([c_ref, lo, w * lo])
+
+
 def build_linear_path(cc: CompiledChain, y_ref: np.ndarray, modes_ref: np.ndarray,
-                      use_tilt: bool, dt_s: float, budget_m: float) -> LinearPath:
+                      use_tilt: bool, dt_s: float, budget_m: float,
+                      check_every: int = 1) -> LinearPath:
     """Linearise the chain about the equilibrium state y_ref (modes modes_ref, rotor face at
     rest) and discretise it exactly for the sample period dt_s [s]; budget_m [m] is the gap
-    error the fast path may accumulate before it hands over to the nonlinear integrator."""
+    error the fast path may accumulate before it hands over to the nonlinear integrator;
+    check_every (>= 1) the samples per evaluation of the linearisation's residual."""
+    if check_every < 1:
+        raise ValueError(f"check_every must be >= 1, got {check_every}")
     ax, act = active_states(cc, use_tilt)
     na, nax = act.size, ax.size
     modes_ref = np.asarray(modes_ref, dtype=np.int64).copy()
@@ -262,6 +361,15 @@ def build_linear_path(cc: CompiledChain, y_ref: np.ndarray, modes_ref: np.ndarra
         acc = acc + p @ acc
         p = p @ p
     w_dc = c_out @ acc
+    # the error estimate over c = 1 .. check_every samples (residual linear in between)
+    kk = int(check_every)
+    phi_k, gam_a, gam_b = _interval_recursions(phi, gam, kk)
+    held = gam.copy()
+    pw = np.eye(na)
+    for _ in range(kk - 1):
+        pw = phi @ pw
+        held += pw @ gam
+    w_k = c_out @ held
     # switching functions at the linearisation point
     g_ref = np.zeros(len(cc.etype))
     E.switching(y_ref, 0.0, modes_ref, nr, cc.etype, cc.eiface, cc.epar, cc.eq0, g_ref)
@@ -326,7 +434,12 @@ def build_linear_path(cc: CompiledChain, y_ref: np.ndarray, modes_ref: np.ndarra
     return LinearPath(
         act=act, n_axial=nax, decoupled=decoupled, phi=np.ascontiguousarray(phi),
         g0=np.ascontiguousarray(g0), g1=np.ascontiguousarray(g1), a=a_p, b0=b0p, b1=b1p_nl,
-        gam=np.ascontiguousarray(gam), y_ref=y_ref.copy(), u_ref=u_ref, f_ref=f_p,
+        gam=np.ascontiguousarray(gam), phi_k=np.ascontiguousarray(phi_k),
+        gam_a=np.ascontiguousarray(gam_a), gam_b=np.ascontiguousarray(gam_b),
+        w_k=np.ascontiguousarray(w_k), check_every=kk,
+        trust=_trust_region(cc, y_ref, modes_ref, act, nl, a_p, f_p, w_dc, np.array(buds),
+                            use_tilt, et_nl) if kk > 1 else np.array([0.0, -1.0, -1.0]),
+        y_ref=y_ref.copy(), u_ref=u_ref, f_ref=f_p,
         c_out=np.ascontiguousarray(c_out), budget=np.array(buds),
         w_dc=np.ascontiguousarray(w_dc), g_ref=g_ref, modes_ref=modes_ref, et_nl=et_nl,
         nl_rows=nl, budget_m=float(budget_m), dt_s=float(dt_s), cc=cc, on=ok,
@@ -341,7 +454,9 @@ def disabled_path(cc: CompiledChain, use_tilt: bool) -> LinearPath:
     zn = np.zeros((na, na))
     ne = len(cc.etype)
     return LinearPath(act=act, n_axial=na, decoupled=True, phi=zn, g0=z2, g1=z2.copy(), a=zn,
-                      b0=z2.copy(), b1=z2.copy(), gam=zn, y_ref=np.zeros(cc.n_state),
+                      b0=z2.copy(), b1=z2.copy(), gam=zn, phi_k=zn[None], gam_a=zn[None],
+                      gam_b=zn[None], w_k=np.zeros((1, na)), check_every=1,
+                      trust=np.array([0.0, -1.0, -1.0]), y_ref=np.zeros(cc.n_state),
                       u_ref=np.zeros(2), f_ref=np.zeros(na), c_out=np.zeros((1, na)),
                       budget=np.zeros(1), w_dc=np.zeros((1, na)), g_ref=np.zeros(ne),
                       modes_ref=np.zeros(ne, dtype=np.int64), et_nl=cc.etype.copy(),

@@ -157,19 +157,23 @@ class StreamingTwin:
     operation: see :mod:`.linear`; ``linear_fast_path=False`` turns it off) and otherwise
     through the compiled Rosenbrock integrator (``method``: "ros4", "rodas3" or "rodas4")
     with event location. ``fast_path_tol_m`` is the gap error the fast path may accumulate
-    against the nonlinear model before it hands over (default 2.5 x gap_tol_m). ``ctl``
+    against the nonlinear model before it hands over (default 2.5 x gap_tol_m);
+    ``fast_path_check_s`` [s] how often the fast path evaluates its linearisation's residual
+    (every round(fast_path_check_s / dt) samples, 1 to 16; 0: every sample). ``ctl``
     (for experiments): step-size control [predictive controller on (1) / off (0), restart
     after an event at this fraction of the step that held it (0: the step to the event),
     start each interval from the step wanted before the last one was cut to the interval's
     end (1) or not (0)]; default [1, 0, 1].
 
     ``stats``: [steps, rejected steps, events, Jacobians, fast-path samples, event-location
-    steps, fast-path hand-overs, nonlinear samples] since construction.
+    steps, fast-path hand-overs, nonlinear samples, fast-path residual evaluations] since
+    construction.
     """
 
     def __init__(self, model: ChainModel | CompiledChain, *, use_angle: bool = True,
                  gap_tol_m: float = 1e-10, rtol: float = 1e-6,
                  linear_fast_path: bool = True, fast_path_tol_m: float | None = None,
+                 fast_path_check_s: float = 2e-4,
                  method: str = DEFAULT_METHOD, ctl=None) -> None:
         self.cc = model if isinstance(model, CompiledChain) else compile_chain(model)
         self.use_angle = use_angle
@@ -181,19 +185,23 @@ class StreamingTwin:
         self._tf, ns = pack_tableau(method, self._ctl)
         self.linear_fast_path = linear_fast_path
         self.fast_path_tol_m = 2.5 * gap_tol_m if fast_path_tol_m is None else fast_path_tol_m
+        if not (np.isfinite(fast_path_check_s) and fast_path_check_s >= 0):
+            raise ValueError(f"fast_path_check_s must be finite and >= 0, got {fast_path_check_s}")
+        self.fast_path_check_s = float(fast_path_check_s)
         self.y: np.ndarray | None = None
         self.modes = np.zeros(len(self.cc.etype), dtype=np.int64)
         self.hstate = np.zeros(3)
-        self.stats = np.zeros(8, dtype=np.int64)
+        self.stats = np.zeros(9, dtype=np.int64)
         self.reinitialisations = 0
         ax, act = active_states(self.cc, use_angle)
         self._mf, self._mi, dims = pack_model(self.cc, ax, act)
         self._mdims = (*dims, ns)
         self._ocfg = (int(self.cc.gap_elem), int(self.cc.gap_kind), int(self.cc.seat_elem),
                       len(self.cc.interface_names))
-        # fast-path state (carried across blocks): [on the path, states in use]; error
+        # fast-path state (carried across blocks): [on the path, states in use, samples since
+        # the residual was last evaluated, interval to the next evaluation]; error
         # estimate and last residual (one buffer)
-        self._lin_flag = np.zeros(2, dtype=np.int64)
+        self._lin_flag = np.zeros(4, dtype=np.int64)
         self._lin_er = np.zeros(2 * self.cc.n_state)
         self._lin_ref: tuple[np.ndarray, np.ndarray] | None = None
         self._lin_paths: dict[float, tuple] = {}
@@ -229,7 +237,8 @@ class StreamingTwin:
         if p is None:
             try:
                 lp = build_linear_path(self.cc, self._lin_ref[0], self._lin_ref[1],
-                                       self.use_angle, dt, self.fast_path_tol_m)
+                                       self.use_angle, dt, self.fast_path_tol_m,
+                                       self.fast_path_check_every(dt))
                 p = lp.pack() if lp.on else self._lin_off
             except (ValueError, np.linalg.LinAlgError):
                 p = self._lin_off
@@ -237,6 +246,11 @@ class StreamingTwin:
                 self._lin_paths.clear()
             self._lin_paths[dt] = p
         return p
+
+    def fast_path_check_every(self, dt_s: float) -> int:
+        """Samples per evaluation of the fast path's residual at sample period dt_s [s]:
+        fast_path_check_s / dt_s, at least 1 and at most 16."""
+        return int(min(16, max(1, round(self.fast_path_check_s / dt_s))))
 
     def reset(self, z0_m: float = 0.0, a0_rad: float = 0.0) -> None:
         """Re-initialise at static equilibrium with the rotor face at z0_m [m], a0_rad [rad]."""
