@@ -294,3 +294,26 @@ def test_trust_region_is_where_the_residual_is_small():
     cc = StreamingTwin(pm.contact_seal()).cc
     y, modes = static_equilibrium(cc, 0.0, 0.0, use_tilt=False)
     assert build_linear_path(cc, y, modes, False, 1.0 / FS, 1e-10, 4).trust[1] < 0
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+@pytest.mark.parametrize("where", [0, 7])
+def test_non_finite_samples_are_refused_before_anything_advances(bad, where):
+    """A non-finite axial or angle sample anywhere in a block raises ValueError and leaves the
+    twin as it was (uninitialised on the first block; the same state later)."""
+    t, z = _sine(60.0, 5e-6, 0.001)
+    a = 1e-5 * np.sin(2 * np.pi * 60.0 * t)
+    for channel in ("axial", "angle"):
+        tw = StreamingTwin(pm.three_mass(), use_angle=True)
+        zb, ab = z.copy(), a.copy()
+        (zb if channel == "axial" else ab)[where] = bad
+        with pytest.raises(ValueError, match="finite"):
+            tw.advance(0.0, FS, zb, ab)
+        assert not tw.initialised
+        tw.advance(0.0, FS, z, a)
+        before = tw.state()
+        with pytest.raises(ValueError, match="finite"):
+            tw.advance(t[-1] + 1 / FS, FS, zb, ab)
+        after = tw.state()
+        for key in before:
+            np.testing.assert_array_equal(after[key], before[key])

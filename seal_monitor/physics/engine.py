@@ -116,6 +116,7 @@ STATUS_OK = 0
 STATUS_STEP_UNDERFLOW = 1
 STATUS_NONFINITE = 2
 STATUS_TOO_MANY_STEPS = 3
+STATUS_BAD_INPUT = 4  # a non-finite input sample: nothing advanced
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -1414,6 +1415,9 @@ def advance_samples(y, modes, hstate, dt, z_in, a_in, atol, rtol, max_steps, sta
     stats = _bw(stats)
     n = y.shape[0]
     nsmp = z_in.shape[0]
+    for k in range(nsmp):
+        if not np.isfinite(z_in[k]) or (use_tilt and not np.isfinite(a_in[k])):
+            return STATUS_BAD_INPUT, 0
     for k in range(nsmp):
         ak = a_in[k] if use_tilt else 0.0
         zk = z_in[k]

@@ -8,6 +8,7 @@ size suggestion and the last rotor sample) carries across blocks.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -146,6 +147,9 @@ def _relax_friction(cc: CompiledChain, y: np.ndarray) -> None:
         y[cc.eq0[e]] = za - zb
 
 
+_NONFINITE = "samples must be finite (reject NaN/inf before the twin)"
+
+
 class StreamingTwin:
     """One seal's twin, advanced block by block in measurement time.
 
@@ -207,6 +211,7 @@ class StreamingTwin:
         self._lin_paths: dict[float, tuple] = {}
         self._lin_off = disabled_path(self.cc, use_angle).pack()
         self._wf, self._wi = workspace(self.cc.n_state, len(self.cc.etype))
+        self._arange = np.arange(1024, dtype=float)
 
     @property
     def equilibrium_gap_m(self) -> float:
@@ -283,10 +288,9 @@ class StreamingTwin:
             a = np.ascontiguousarray(a0_rad, dtype=float)
             if a.shape != z.shape:
                 raise ValueError(f"angle block has {a.shape[0]} samples, axial {n}")
-        if not (np.isfinite(sample_rate_hz) and sample_rate_hz > 0):
+        if not (math.isfinite(sample_rate_hz) and sample_rate_hz > 0):
             raise ValueError(f"sample rate must be finite and > 0 Hz, got {sample_rate_hz}")
-        if not (np.isfinite(z).all() and np.isfinite(a).all()):
-            raise ValueError("samples must be finite (reject NaN/inf before the twin)")
+        # (the compiled loop checks every sample before it advances anything)
         dt = 1.0 / sample_rate_hz
         nr = self.cc.n_rings
         ni = self._ocfg[3]
@@ -296,7 +300,10 @@ class StreamingTwin:
         cf = np.empty(n)
         rz = np.empty((n, nr))
         ic = np.empty((n, ni), dtype=np.bool_)
-        if self.y is None and n > 0:
+        fresh = self.y is None and n > 0
+        if fresh:
+            if not (math.isfinite(z[0]) and math.isfinite(a[0])):
+                raise ValueError(_NONFINITE)
             # the first sample is the equilibrium itself: a zero-motion interval for outputs
             self._init_state(z[0], a[0])
         st0 = self.stats.copy()
@@ -309,12 +316,19 @@ class StreamingTwin:
                 ldims, self._lin_er, self._lin_flag, self._tf, self._wf, self._wi,
                 (gap_ax, gap_min, lift, cf, rz, ic),
             )
+            if status == E.STATUS_BAD_INPUT:
+                if fresh:
+                    self.y = None
+                    self.modes[:] = 0
+                raise ValueError(_NONFINITE)
         ok = status == E.STATUS_OK
         if done < n:  # outputs after a failure are not defined: zero them
             for arr in (gap_ax, gap_min, lift, cf, rz):
                 arr[done:] = 0.0
             ic[done:] = False
-        t = t0_s + np.arange(n) * dt
+        if self._arange.size < n:
+            self._arange = np.arange(max(n, 2 * self._arange.size), dtype=float)
+        t = t0_s + self._arange[:n] * dt
         sep = gap_ax.copy() if self.cc.gap_kind == 1 else np.zeros(n)
         d = self.stats - st0
         return BlockResult(
