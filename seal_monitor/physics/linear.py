@@ -226,7 +226,7 @@ def _trust_region(cc: CompiledChain, y_ref: np.ndarray, modes_ref: np.ndarray, a
                   budget: np.ndarray, use_tilt: bool, et_nl: np.ndarray) -> np.ndarray:
     """[c_ref, dc, dv]: the gap element's compression at the linearisation point [m] and how
     far from it [m] (and at what rate [m/s]) the linearisation's residual, carried to its
-    steady-state output error, stays within 1/8 of the budget: probed with the compiled
+    steady-state output error, stays within 1/4 of the budget: probed with the compiled
     right-hand side by moving the ring(s) either side of the gap by +-dc at +-dv = 2 pi
     1 kHz dc. Only for a gas-film gap ([.., -1, -1]: nowhere otherwise)."""
     ge = int(cc.gap_elem)
@@ -257,14 +257,14 @@ def _trust_region(cc: CompiledChain, y_ref: np.ndarray, modes_ref: np.ndarray, a
 
     hi = 0.1 * max(float(cc.equilibrium_gap_m), 1e-7)
     lo = hi * 1e-6
-    if worst(hi) <= 0.125:
+    if worst(hi) <= 0.25:
         lo = hi
-    elif worst(lo) > 0.125:
+    elif worst(lo) > 0.25:
         return np.array([c_ref, -1.0, -1.0])
     else:
         while hi / lo > 1.05:  # bisection in the logarithm
             mid = np.sqrt(lo * hi)
-            if worst(mid) <= 0.125:
+            if worst(mid) <= 0.25:
                 lo = mid
             else:
                 hi = mid
