@@ -299,10 +299,20 @@ def _jf(x: float | None) -> float | None:
 # ------------------------------------------------------------------------------------------------
 # Bounded accumulators
 # ------------------------------------------------------------------------------------------------
+# Their caps bound what a long bag adds to analyze's memory (bench/bench_analyze.py): 40 bytes
+# per envelope bin (three envelopes: gap, separation, input) and 64 bytes per block-table row,
+# held twice while the result is assembled. 32768 bins still give a figure 10x more bins than
+# it has pixels; 65536 rows keep every 20 ms block of the first 22 minutes. (With the earlier
+# 1 << 17 bins and 1 << 19 rows a 60-minute bag added 41 MB to the peak RSS, and a bag of
+# 3 hours or more would add about 100 MB.)
+ENVELOPE_MAX_BINS = 1 << 15
+BLOCK_TABLE_MAX_ROWS = 1 << 16
+
+
 class _EnvelopeAcc:
     """Min/max/sum/count per time bin; neighbouring bins merge when there are too many."""
 
-    def __init__(self, bin_s: float = 0.01, max_bins: int = 1 << 17) -> None:
+    def __init__(self, bin_s: float = 0.01, max_bins: int = ENVELOPE_MAX_BINS) -> None:
         self.bin_s = float(bin_s)
         self.max_bins = int(max_bins)
         self.idx = array("q")
@@ -374,7 +384,7 @@ class _BlockTable:
     FIELDS = ("t_s", "samples", "rejected", "gap_min_m", "gap_max_m", "gap_mean_m",
               "separation_max_m", "contact_fraction")
 
-    def __init__(self, max_rows: int = 1 << 19) -> None:
+    def __init__(self, max_rows: int = BLOCK_TABLE_MAX_ROWS) -> None:
         self.max_rows = max_rows
         self.cols = {f: array("d") for f in self.FIELDS}
         self.rows = 0
