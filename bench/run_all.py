@@ -5,8 +5,9 @@
 1 engine throughput per preset (bench_engine.py); 2 the engine against solve_ivp at matched
 accuracy (bench_vs_scipy.py); 3 live node latency (bench_live_latency.py); 4 seals per core
 (bench_seals_per_core.py); 5 ``analyze`` on long bags (bench_analyze.py); 6 node start-up
-(bench_startup.py). A benchmark whose module is not in bench/ yet is listed and skipped; a
-new one plugs in by adding its module (with a ``main(argv)``) to BENCHMARKS.
+(bench_startup.py). A new benchmark plugs in by adding its module (with a ``main(argv)``)
+to BENCHMARKS. Benchmark 3's hour-long soak is a command of its own:
+``bench/bench_live_latency.py --cases n370_healthy --duration 3600``.
 See docs/performance.md for the figures measured so far and what they mean.
 """
 
@@ -49,8 +50,10 @@ def main() -> None:
             print(f"Benchmark {num} ({title}): not in bench/ yet ({mod}.py)")
             continue
         argv: list[str] = []
-        if args.quick and num in (1, 2, 4):
+        if args.quick and num in (1, 2, 4, 5):
             argv.append("--quick")
+        if args.quick and num == 3:
+            argv += ["--duration", "6"]
         if num == 1 and args.baseline:
             argv += ["--baseline", args.baseline]
         t0 = time.perf_counter()
