@@ -104,13 +104,16 @@ BAGS: list[ShippedBag] = [
 ]
 
 
+def _selected(only: set[str] | None) -> list[ShippedBag]:
+    """The bags named in ``only`` (all of them when it is empty or None), in BAGS order."""
+    return [b for b in BAGS if not only or b.name in only]
+
+
 def write_bags(out_dir: Path, only: set[str] | None = None) -> list[Path]:
     """Write the bags (replacing existing ones) and return their paths."""
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = []
-    for b in BAGS:
-        if only and b.name not in only:
-            continue
+    for b in _selected(only):
         path = out_dir / b.name
         if path.exists() and not (path / "metadata.yaml").exists():
             shutil.rmtree(path)  # a half-written folder from an older run
@@ -126,9 +129,7 @@ def measure(out_dir: Path, only: set[str] | None = None) -> dict[str, Any]:
     from seal_monitor.analysis import analyze_bag  # noqa: PLC0415
 
     results: dict[str, Any] = {}
-    for b in BAGS:
-        if only and b.name not in only:
-            continue
+    for b in _selected(only):
         t = time.perf_counter()
         try:
             r = analyze_bag(out_dir / b.name, preset=b.preset)

@@ -1047,7 +1047,36 @@ def _msgdef_format(fmt: Any) -> str:
     return {"msg": "msg", "idl": "idl"}.get(name, "")
 
 
-class _RosbagsFile:
+class _StorageFile:
+    """What the per-file readers share; each sets ``bag``, ``display`` and ``message_zstd``."""
+
+    bag: str
+    display: str
+    message_zstd: bool
+
+    def _decompress(self, data: bytes, ts: int, topic: str, lost: list[LostData]) -> bytes | None:
+        """The message as serialised: ``data`` unpacked where the bag compresses each message;
+        ``None`` (and the message counted in ``lost``) where it cannot be."""
+        if not self.message_zstd:
+            return data
+        try:
+            return zstd.decompress(data)
+        except Exception as err:  # noqa: BLE001 - any decompression failure is a loss
+            lost.append(
+                LostData(
+                    self.bag,
+                    self.display,
+                    f"message cannot be decompressed ({err})",
+                    ts,
+                    ts,
+                    1,
+                    (topic,),
+                )
+            )
+            return None
+
+
+class _RosbagsFile(_StorageFile):
     """One storage file (or a ROS 1 bag) read with rosbags."""
 
     reader_name = "rosbags"
@@ -1123,23 +1152,9 @@ class _RosbagsFile:
                     at_last.clear()
                 at_last[(conn.topic, conn.msgtype)] += 1
                 seen += 1
-                if self.message_zstd:
-                    try:
-                        raw = zstd.decompress(raw)
-                    except Exception as err:  # noqa: BLE001 - any decompression failure is a loss
-                        lost.append(
-                            LostData(
-                                self.bag,
-                                self.display,
-                                f"message cannot be decompressed ({err})",
-                                ts,
-                                ts,
-                                1,
-                                (conn.topic,),
-                            )
-                        )
-                        continue
-                yield ts, conn.topic, conn.msgtype, raw
+                raw = self._decompress(raw, ts, conn.topic, lost)
+                if raw is not None:
+                    yield ts, conn.topic, conn.msgtype, raw
         except Exception as err:  # noqa: BLE001 - a reader error mid-file: recover what we can
             if self.storage == "mcap":
                 self.notes.append(
@@ -1221,7 +1236,7 @@ def _chunk_message_count(f: Any, index: Any, size: int) -> tuple[int | None, tup
     return total, channels
 
 
-class _McapLibFile:
+class _McapLibFile(_StorageFile):
     """One mcap file read with the ``mcap`` library, chunk by chunk, skipping corrupt parts."""
 
     reader_name = "mcap"
@@ -1337,6 +1352,12 @@ class _McapLibFile:
         from mcap.records import Channel, Chunk, DataEnd, Footer, Message, Schema  # noqa: PLC0415
         from mcap.stream_reader import StreamReader, breakup_chunk  # noqa: PLC0415
 
+        def problem(reason: str, start_ns: int | None, end_ns: int | None) -> None:
+            if note_problems:
+                self.notes.append(reason)
+            if lost is not None:
+                lost.append(LostData(self.bag, self.display, reason, start_ns, end_ns, None))
+
         f = self._f
         f.seek(0)
         reader = StreamReader(f, emit_chunks=True, record_size_limit=max(self.size, 1))
@@ -1352,14 +1373,7 @@ class _McapLibFile:
                 else:
                     detail = f"{type(err).__name__}: {err}" if str(err) else type(err).__name__
                     reason = f"unreadable record at byte {f.tell()} of {self.size} ({detail})"
-                if note_problems:
-                    self.notes.append(reason)
-                if lost is not None:
-                    lost.append(
-                        LostData(
-                            self.bag, self.display, reason, last[0] if last else None, None, None
-                        )
-                    )
+                problem(reason, last[0] if last else None, None)
                 return
             if isinstance(rec, (DataEnd, Footer)):
                 return
@@ -1374,19 +1388,7 @@ class _McapLibFile:
                     inner = breakup_chunk(rec, validate_crc=True)
                 except Exception as err:  # noqa: BLE001 - a corrupt chunk: skip it
                     reason = f"corrupt chunk ({type(err).__name__}: {err})"
-                    if note_problems:
-                        self.notes.append(reason)
-                    if lost is not None:
-                        lost.append(
-                            LostData(
-                                self.bag,
-                                self.display,
-                                reason,
-                                rec.message_start_time,
-                                rec.message_end_time,
-                                None,
-                            )
-                        )
+                    problem(reason, rec.message_start_time, rec.message_end_time)
                     continue
                 msgs = []
                 for sub in inner:
@@ -1404,25 +1406,6 @@ class _McapLibFile:
         if self._f is not None:
             self._f.close()
             self._f = None
-
-    def _decompress(self, data: bytes, ts: int, topic: str, lost: list[LostData]) -> bytes | None:
-        if not self.message_zstd:
-            return data
-        try:
-            return zstd.decompress(data)
-        except Exception as err:  # noqa: BLE001
-            lost.append(
-                LostData(
-                    self.bag,
-                    self.display,
-                    f"message cannot be decompressed ({err})",
-                    ts,
-                    ts,
-                    1,
-                    (topic,),
-                )
-            )
-            return None
 
     def messages(
         self,
@@ -1639,7 +1622,7 @@ def _scan_message_rows(data: bytes) -> Iterator[tuple[int, int, int, bytes]]:
                 continue
 
 
-class _SqliteSalvageFile:
+class _SqliteSalvageFile(_StorageFile):
     """A damaged or truncated rosbag2 sqlite3 file: read the rows that can still be read.
 
     A truncated file is copied with its header's page count set to the pages present (SQLite
@@ -1731,14 +1714,9 @@ class _SqliteSalvageFile:
             if (start is not None and ts < start) or (stop is not None and ts >= stop):
                 continue
             name, msgtype = self._topics[tid]
-            if self.message_zstd:
-                try:
-                    data = zstd.decompress(data)
-                except Exception as exc:  # noqa: BLE001
-                    reason = f"message cannot be decompressed ({exc})"
-                    lost.append(LostData(self.bag, self.display, reason, ts, ts, 1, (name,)))
-                    continue
-            yield ts, name, msgtype, data
+            data = self._decompress(data, ts, name, lost)
+            if data is not None:
+                yield ts, name, msgtype, data
 
     def messages(
         self,
@@ -1777,16 +1755,9 @@ class _SqliteSalvageFile:
                         continue
                     last_ts = ts
                     name, msgtype = self._topics[tid]
-                    if self.message_zstd:
-                        try:
-                            data = zstd.decompress(data)
-                        except Exception as err:  # noqa: BLE001
-                            reason = f"message cannot be decompressed ({err})"
-                            lost.append(
-                                LostData(self.bag, self.display, reason, ts, ts, 1, (name,))
-                            )
-                            continue
-                    yield ts, name, msgtype, data
+                    data = self._decompress(data, ts, name, lost)
+                    if data is not None:
+                        yield ts, name, msgtype, data
                 return
             except sqlite3.DatabaseError as err:
                 resumed = None

@@ -93,36 +93,6 @@ def _check_keys(kind: str, data: Mapping[str, Any], allowed: Sequence[str]) -> N
         raise ValueError(msg)
 
 
-@dataclass(frozen=True)
-class AxialComponent:
-    """Axial vibration ``amplitude_m * sin(2 pi freq_hz t + phase_rad)`` [m]."""
-
-    freq_hz: float
-    amplitude_m: float
-    phase_rad: float = 0.0
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "freq_hz", _non_negative("freq_hz", self.freq_hz))
-        object.__setattr__(self, "amplitude_m", _non_negative("amplitude_m", self.amplitude_m))
-        object.__setattr__(self, "phase_rad", _finite("phase_rad", self.phase_rad))
-
-
-@dataclass(frozen=True)
-class AngularComponent:
-    """Angular (tilt) vibration ``amplitude_rad * sin(2 pi freq_hz t + phase_rad)`` [rad]."""
-
-    freq_hz: float
-    amplitude_rad: float
-    phase_rad: float = 0.0
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "freq_hz", _non_negative("freq_hz", self.freq_hz))
-        object.__setattr__(
-            self, "amplitude_rad", _non_negative("amplitude_rad", self.amplitude_rad)
-        )
-        object.__setattr__(self, "phase_rad", _finite("phase_rad", self.phase_rad))
-
-
 def _order(value: Any) -> int:
     if isinstance(value, bool) or not float(_finite("order", value)).is_integer():
         msg = f"runout order must be a whole number, got {value!r}"
@@ -134,34 +104,57 @@ def _order(value: Any) -> int:
     return out
 
 
+class _Item:
+    """Validation shared by the component and runout dataclasses, field by field in order:
+    ``order`` a whole number >= 1, ``phase_rad`` finite, the others (frequency, amplitude)
+    finite and >= 0."""
+
+    def __post_init__(self) -> None:
+        for fld in dataclasses.fields(self):
+            value = getattr(self, fld.name)
+            if fld.name == "order":
+                value = _order(value)
+            elif fld.name == "phase_rad":
+                value = _finite(fld.name, value)
+            else:
+                value = _non_negative(fld.name, value)
+            object.__setattr__(self, fld.name, value)
+
+
 @dataclass(frozen=True)
-class AxialRunout:
+class AxialComponent(_Item):
+    """Axial vibration ``amplitude_m * sin(2 pi freq_hz t + phase_rad)`` [m]."""
+
+    freq_hz: float
+    amplitude_m: float
+    phase_rad: float = 0.0
+
+
+@dataclass(frozen=True)
+class AngularComponent(_Item):
+    """Angular (tilt) vibration ``amplitude_rad * sin(2 pi freq_hz t + phase_rad)`` [rad]."""
+
+    freq_hz: float
+    amplitude_rad: float
+    phase_rad: float = 0.0
+
+
+@dataclass(frozen=True)
+class AxialRunout(_Item):
     """Axial runout harmonic at ``order`` times the shaft speed [m]."""
 
     order: int
     amplitude_m: float
     phase_rad: float = 0.0
 
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "order", _order(self.order))
-        object.__setattr__(self, "amplitude_m", _non_negative("amplitude_m", self.amplitude_m))
-        object.__setattr__(self, "phase_rad", _finite("phase_rad", self.phase_rad))
-
 
 @dataclass(frozen=True)
-class AngularRunout:
+class AngularRunout(_Item):
     """Angular runout (face wobble) harmonic at ``order`` times the shaft speed [rad]."""
 
     order: int
     amplitude_rad: float
     phase_rad: float = 0.0
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "order", _order(self.order))
-        object.__setattr__(
-            self, "amplitude_rad", _non_negative("amplitude_rad", self.amplitude_rad)
-        )
-        object.__setattr__(self, "phase_rad", _finite("phase_rad", self.phase_rad))
 
 
 _ITEM_TYPES: dict[str, type] = {
@@ -188,10 +181,7 @@ def _items(name: str, value: Any) -> tuple[Any, ...]:
         _check_keys(f"{name}[{idx}]", item, allowed)
         try:
             out.append(cls(**item))
-        except TypeError as err:
-            msg = f"{name}[{idx}]: {err}"
-            raise ValueError(msg) from None
-        except ValueError as err:
+        except (TypeError, ValueError) as err:
             msg = f"{name}[{idx}]: {err}"
             raise ValueError(msg) from None
     return tuple(out)

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-import ros_peers
+import node_helpers
 from seal_monitor import __version__, cli
 
 COMMANDS = list(cli.COMMANDS)
@@ -61,6 +61,13 @@ def test_subcommand_help(venv_bin: Path, name: str) -> None:
     assert res.stdout.startswith(f"usage: seal-monitor {name}")
 
 
+def _last_line_printed(code: str) -> str:
+    """Run ``code`` in a fresh interpreter (it must succeed); the last line it printed."""
+    res = _run([sys.executable, "-c", code])
+    assert res.returncode == 0, res.stderr
+    return res.stdout.strip().splitlines()[-1]
+
+
 def test_help_does_not_import_ros_or_numpy() -> None:
     code = (
         "import sys\n"
@@ -71,9 +78,7 @@ def test_help_does_not_import_ros_or_numpy() -> None:
         "    pass\n"
         "print(sorted(m for m in ('rclpy', 'numpy', 'scipy') if m in sys.modules))\n"
     )
-    res = _run([sys.executable, "-c", code])
-    assert res.returncode == 0, res.stderr
-    assert res.stdout.strip().splitlines()[-1] == "[]"
+    assert _last_line_printed(code) == "[]"
 
 
 @pytest.mark.parametrize("name", OFFLINE)
@@ -85,9 +90,7 @@ def test_offline_command_module_does_not_import_rclpy(name: str) -> None:
         f"import seal_monitor.commands.{name}\n"
         "print('rclpy' in sys.modules)\n"
     )
-    res = _run([sys.executable, "-c", code])
-    assert res.returncode == 0, res.stderr
-    assert res.stdout.strip().splitlines()[-1] == "False"
+    assert _last_line_printed(code) == "False"
 
 
 @pytest.mark.parametrize("name", COMMANDS)
@@ -137,27 +140,6 @@ def test_node_executable_starts_and_stops(
     venv_bin: Path, ros_env: dict[str, str], sig: signal.Signals
 ) -> None:
     """The venv's seal_monitor_node joins the graph as /seal_monitor and exits 0 on a signal."""
-    node = subprocess.Popen(
-        [_script(venv_bin, "seal_monitor_node")],
-        env=ros_env,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
+    node_helpers.check_node_starts_and_stops(
+        [_script(venv_bin, "seal_monitor_node")], ros_env, ros_env, sig
     )
-    try:
-        probe = _run(
-            [sys.executable, ros_peers.__file__, "wait-node", "seal_monitor"], env=ros_env
-        )
-        assert probe.returncode == 0, f"node not in the graph:\n{probe.stderr}"
-        node.send_signal(sig)
-        _, err = node.communicate(timeout=20)
-    except subprocess.TimeoutExpired:
-        node.kill()
-        _, err = node.communicate()
-        pytest.fail(f"node did not stop within 20 s of {sig.name}:\n{err}")
-    finally:
-        if node.poll() is None:
-            node.kill()
-            node.communicate()
-    assert node.returncode == 0, f"exit {node.returncode} after {sig.name}:\n{err}"
-    assert "Traceback" not in err, err

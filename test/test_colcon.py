@@ -13,12 +13,11 @@ import shlex
 import shutil
 import signal
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
-import ros_peers
+import node_helpers
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -149,31 +148,6 @@ def test_installed_node_starts_and_stops(
         'exec "$(python -c "from ament_index_python.packages import get_package_prefix;'
         "print(get_package_prefix('seal_monitor'))\")/lib/seal_monitor/seal_monitor_node\""
     )
-    node = subprocess.Popen(
-        _sourced(workspace, venv_bin, run),
-        env=env,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
+    node_helpers.check_node_starts_and_stops(
+        _sourced(workspace, venv_bin, run), env, ros_env, sig
     )
-    try:
-        probe = subprocess.run(
-            [sys.executable, ros_peers.__file__, "wait-node", "seal_monitor"],
-            env=ros_env,
-            capture_output=True,
-            text=True,
-            timeout=60,
-        )
-        assert probe.returncode == 0, f"node not in the graph:\n{probe.stderr}"
-        node.send_signal(sig)
-        _, err = node.communicate(timeout=20)
-    except subprocess.TimeoutExpired:
-        node.kill()
-        _, err = node.communicate()
-        pytest.fail(f"node did not stop within 20 s of {sig.name}:\n{err}")
-    finally:
-        if node.poll() is None:
-            node.kill()
-            node.communicate()
-    assert node.returncode == 0, f"exit {node.returncode} after {sig.name}:\n{err}"
-    assert "Traceback" not in err, err

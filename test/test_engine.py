@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 
 import physics_models as pm
+from jacobian_check import jacobian_mismatch
 from seal_monitor.physics.freq import frequency_response, sampled_frequency_response
 from seal_monitor.physics.reference import reference_run
-from seal_monitor.physics.twin import StreamingTwin, eval_rhs, static_equilibrium
+from seal_monitor.physics.twin import StreamingTwin, static_equilibrium
 
 FS = 20000.0
 
@@ -34,19 +35,7 @@ def _fit_amp(t, g, f_hz):
 def test_analytic_jacobian_matches_finite_differences(model):
     cc = StreamingTwin(model()).cc
     y, modes = static_equilibrium(cc, 1e-5, 1e-4)
-    rng = np.random.default_rng(1)
-    y = y + rng.normal(size=y.size) * cc.atol() * 100
-    _, jac = eval_rhs(cc, y, modes, 0.01, 0.001)
-    jn = np.zeros_like(jac)
-    for j in range(y.size):
-        h = max(abs(y[j]) * 1e-6, cc.atol()[j] * 1e-2)
-        yp, ym = y.copy(), y.copy()
-        yp[j] += h
-        ym[j] -= h
-        jn[:, j] = (eval_rhs(cc, yp, modes, 0.01, 0.001)[0]
-                    - eval_rhs(cc, ym, modes, 0.01, 0.001)[0]) / (2 * h)
-    scale = np.abs(jn) + 1e-3 * np.max(np.abs(jn), axis=1, keepdims=True) + 1e-30
-    assert np.max(np.abs(jac - jn) / scale) < 1e-5
+    assert jacobian_mismatch(cc, y, modes, 0.01, 0.001, seed=1) < 1e-5
 
 
 @pytest.mark.parametrize("offset_m", [0.0, 1e-3, -2.5e-3])

@@ -12,11 +12,12 @@ import numpy as np
 import pytest
 
 import physics_models as pm
+from jacobian_check import jacobian_mismatch
 from seal_monitor.physics import engine as E
 from seal_monitor.physics.freq import discretise, linearise
 from seal_monitor.physics.linear import active_states, build_linear_path
 from seal_monitor.physics.reference import reference_run
-from seal_monitor.physics.twin import StreamingTwin, eval_rhs, static_equilibrium
+from seal_monitor.physics.twin import StreamingTwin, static_equilibrium
 
 FS = 20000.0
 FAST_PATH_TOL_M = 0.5e-9  # documented bound on the fast path's gap deviation (default twin)
@@ -190,19 +191,7 @@ def test_jacobian_of_contact_seal_with_friction(modes_fric):
     y, modes = static_equilibrium(cc, 1e-6, 1e-4)
     modes = modes.copy()
     modes[cc.etype == E.FRICTION] = modes_fric
-    rng = np.random.default_rng(2)
-    y = y + rng.normal(size=y.size) * cc.atol() * 100
-    _, jac = eval_rhs(cc, y, modes, 0.02, 0.001)
-    jn = np.zeros_like(jac)
-    for j in range(y.size):
-        h = max(abs(y[j]) * 1e-6, cc.atol()[j] * 1e-2)
-        yp, ym = y.copy(), y.copy()
-        yp[j] += h
-        ym[j] -= h
-        jn[:, j] = (eval_rhs(cc, yp, modes, 0.02, 0.001)[0]
-                    - eval_rhs(cc, ym, modes, 0.02, 0.001)[0]) / (2 * h)
-    scale = np.abs(jn) + 1e-3 * np.max(np.abs(jn), axis=1, keepdims=True) + 1e-30
-    assert np.max(np.abs(jac - jn) / scale) < 1e-5
+    assert jacobian_mismatch(cc, y, modes, 0.02, 0.001, seed=2) < 1e-5
 
 
 def test_active_states_put_the_axial_states_first():

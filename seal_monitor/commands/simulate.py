@@ -31,6 +31,15 @@ _FREQ = {"": 1.0, "hz": 1.0, "khz": 1e3}
 _NUMBER = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([A-Za-zµ]*)\s*$")
 
 
+#: The repeatable A:B[:PHASE] options: scenario key, option, names of A and B, units of A and B.
+_COMPONENTS: tuple[tuple[str, str, tuple[str, str], dict[str, float], dict[str, float]], ...] = (
+    ("axial", "--axial", ("freq_hz", "amplitude_m"), _FREQ, _LENGTH),
+    ("angular", "--angle", ("freq_hz", "amplitude_rad"), _FREQ, _ANGLE),
+    ("runout_axial", "--runout", ("order", "amplitude_m"), {"": 1.0}, _LENGTH),
+    ("runout_angular", "--runout-angle", ("order", "amplitude_rad"), {"": 1.0}, _ANGLE),
+)
+
+
 class UsageError(Exception):
     """A bad option value: exit status 2 with this message."""
 
@@ -148,51 +157,13 @@ def _scenario_from_args(args: argparse.Namespace) -> Any:
         except ValueError:
             msg = f"--seed: expected a whole number, got {args.seed!r}"
             raise UsageError(msg) from None
-    if args.axial:
-        changes["axial"] = [
-            dict(
-                zip(
-                    ("freq_hz", "amplitude_m", "phase_rad"),
-                    _pair(x, _FREQ, _LENGTH, "--axial"),
-                    strict=True,
-                )
-            )
-            for x in args.axial
-        ]
-    if args.angle:
-        changes["angular"] = [
-            dict(
-                zip(
-                    ("freq_hz", "amplitude_rad", "phase_rad"),
-                    _pair(x, _FREQ, _ANGLE, "--angle"),
-                    strict=True,
-                )
-            )
-            for x in args.angle
-        ]
-    order = {"": 1.0}
-    if args.runout:
-        changes["runout_axial"] = [
-            dict(
-                zip(
-                    ("order", "amplitude_m", "phase_rad"),
-                    _pair(x, order, _LENGTH, "--runout"),
-                    strict=True,
-                )
-            )
-            for x in args.runout
-        ]
-    if args.runout_angle:
-        changes["runout_angular"] = [
-            dict(
-                zip(
-                    ("order", "amplitude_rad", "phase_rad"),
-                    _pair(x, order, _ANGLE, "--runout-angle"),
-                    strict=True,
-                )
-            )
-            for x in args.runout_angle
-        ]
+    for key, option, names, first, amp in _COMPONENTS:
+        texts = getattr(args, option[2:].replace("-", "_"))
+        if texts:
+            changes[key] = [
+                dict(zip((*names, "phase_rad"), _pair(x, first, amp, option), strict=True))
+                for x in texts
+            ]
     base.update({k: v for k, v in changes.items() if v is not None})
     try:
         return Scenario.from_dict(base)
@@ -227,10 +198,7 @@ def run(args: argparse.Namespace) -> int:
             namespace=args.namespace,
             overwrite=args.force,
         )
-    except bagio.BagExists as err:
-        _error(str(err))
-        return 2
-    except ValueError as err:
+    except (bagio.BagExists, ValueError) as err:
         _error(str(err))
         return 2
     except bagio.BagError as err:

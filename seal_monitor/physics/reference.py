@@ -2,8 +2,10 @@
 
 Same right-hand side and Jacobian as the engine (compiled function, called per evaluation),
 with the mode switches (contact open/close, stick/slip) located by solve_ivp's terminal
-events and the integration restarted in the new mode. Slow, but independent of the engine's
-integrator, step-size control and event location.
+events and the integration restarted in the new mode, from just past the event where the
+switching function has crossed (as the engine does; restarting at the root estimate itself,
+where it is +-1e-20 on either side by round-off, can close a grazing contact and re-open it at
+once). Slow, but independent of the engine's integrator, step-size control and event location.
 """
 
 from __future__ import annotations
@@ -14,6 +16,31 @@ from scipy.integrate import solve_ivp
 from . import engine as E
 from .chain import CompiledChain
 from .twin import eval_rhs, static_equilibrium
+
+#: First offset past an event's root estimate [s]: about the precision of solve_ivp's root
+#: finding (brentq with xtol 4 eps) on sample intervals of well under a second.
+_PAST_EVENT_S = 4 * np.finfo(float).eps
+
+
+def _past_event(sol, t_event: float, t_stop: float, crossed) -> tuple[float, np.ndarray]:
+    """The time and state a hair past the event solve_ivp stopped at: the first of
+    ``t_event + d, 2d, 4d, ...`` (``d`` :data:`_PAST_EVENT_S`, within the step the event was
+    found in and not past ``t_stop``) where ``crossed(y)`` holds, from the step's dense output;
+    the root estimate itself when none does."""
+    dense = sol.sol
+    t_max = min(float(dense.interpolants[-1].t_max), t_stop)
+    offset = _PAST_EVENT_S
+    while True:
+        t_try = min(t_event + offset, t_max)
+        if t_try <= t_event:
+            break
+        y_try = dense(t_try)
+        if crossed(y_try):
+            return t_try, y_try
+        if t_try >= t_max:
+            break
+        offset *= 2.0
+    return t_event, sol.y[:, -1].copy()
 
 
 def reference_run(cc: CompiledChain, sample_rate_hz: float, z0_m: np.ndarray,
@@ -86,12 +113,10 @@ def reference_run(cc: CompiledChain, sample_rate_hz: float, z0_m: np.ndarray,
                     ev.direction = -1.0
                 return ev
 
-            events = [make_event(e) for e in range(ne)
-                      if cc.etype[e] in (E.CONTACT, E.FRICTION) and np.isfinite(g_start[e])
-                      and abs(g_start[e]) > 0.0]
             ev_idx = [e for e in range(ne)
                       if cc.etype[e] in (E.CONTACT, E.FRICTION) and np.isfinite(g_start[e])
                       and abs(g_start[e]) > 0.0]
+            events = [make_event(e) for e in ev_idx]
 
             def fun(_t, yy, sz=sz, sa=sa):
                 return eval_rhs(cc, yy, modes, sz, sa, use_tilt)[0]
@@ -101,15 +126,23 @@ def reference_run(cc: CompiledChain, sample_rate_hz: float, z0_m: np.ndarray,
 
             sol = solve_ivp(fun, (t, dt), y, method=method, rtol=rtol, atol=atol,
                             jac=jac if method in ("Radau", "BDF", "LSODA") else None,
-                            events=events or None)
+                            events=events or None, dense_output=bool(events))
             nfev += int(sol.nfev)
             if not sol.success:
                 raise RuntimeError(f"solve_ivp failed at sample {k}: {sol.message}")
             y = sol.y[:, -1].copy()
             t = float(sol.t[-1])
-            if sol.status == 1:  # an event: switch that element's mode
+            if sol.status == 1:  # an event: switch that element's mode, just past it
                 for j, e in enumerate(ev_idx):
                     if len(sol.t_events[j]):
+                        direction = events[j].direction
+
+                        def crossed(yy, e=e, direction=direction, sz=sz) -> bool:
+                            E.switching(yy, sz, modes, nr, cc.etype, cc.eiface, cc.epar,
+                                        cc.eq0, g)
+                            return bool(g[e] * direction > 0.0)
+
+                        t, y = _past_event(sol, t, dt, crossed)
                         E._switch_mode(e, y, sz, modes, nr, cc.etype, cc.eiface, cc.epar,
                                        cc.eq0)
                         break

@@ -286,12 +286,12 @@ class SealMonitorNode(Node):
             QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL))
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.sub_axial = self.create_subscription(Waveform, "rotor/axial_displacement",
-                                                  self._on_axial, qin)
+        self.sub_axial = self.create_subscription(
+            Waveform, "rotor/axial_displacement", lambda msg: self._on_block("axial", msg), qin)
         self.sub_angle = None
         if cfg.use_angle:
-            self.sub_angle = self.create_subscription(Waveform, "rotor/angle",
-                                                      self._on_angle, qin)
+            self.sub_angle = self.create_subscription(
+                Waveform, "rotor/angle", lambda msg: self._on_block("angle", msg), qin)
         self.create_service(AcknowledgeAlarm, "seal/alarm/acknowledge", self._srv_ack)
         self.create_service(ResetAlarms, "seal/alarm/reset", self._srv_reset)
         self.create_service(ShelveAlarm, "seal/alarm/shelve", self._srv_shelve)
@@ -442,16 +442,11 @@ class SealMonitorNode(Node):
                 n += 1
         return n
 
-    def _on_axial(self, msg: Waveform) -> None:
+    def _on_block(self, channel: str, msg: Waveform) -> None:
+        """A block arrived on ``channel`` ("axial" or "angle"): queue it with whatever else
+        waits, then process."""
         def run() -> None:
-            self._ingest("axial", msg)
-            self._drain()
-            self._work()
-        self._timed(run)
-
-    def _on_angle(self, msg: Waveform) -> None:
-        def run() -> None:
-            self._ingest("angle", msg)
+            self._ingest(channel, msg)
             self._drain()
             self._work()
         self._timed(run)
