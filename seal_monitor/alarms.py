@@ -192,10 +192,25 @@ def _as_bool(name: str, x: Any) -> bool:
     return bool(x)
 
 
+_ID_CACHE: dict[tuple[int, int, str], str] = {}
+_ID_KEY_TYPES = frozenset({int, AlarmKind, AlarmLevel})
+
+
 def make_alarm_id(kind: int, level: int, channel: str = "") -> str:
     """``"<KIND>.<LEVEL>"`` or ``"<KIND>.<LEVEL>.<channel>"``, e.g. ``"LOW_GAP.DANGER"``."""
+    key = (kind, level, channel)
+    try:
+        return _ID_CACHE[key]
+    except (KeyError, TypeError):
+        pass
     base = f"{AlarmKind(kind).name}.{AlarmLevel(level).name}"
-    return f"{base}.{channel}" if channel else base
+    out = f"{base}.{channel}" if channel else base
+    # memoised for the plain argument types only (equal keys of other types, e.g. a channel
+    # 1 and True, would format differently); the id of a kind and level is a pure function
+    if (type(kind) in _ID_KEY_TYPES and type(level) in _ID_KEY_TYPES
+            and type(channel) is str and len(_ID_CACHE) < 4096):
+        _ID_CACHE[key] = out
+    return out
 
 
 def parse_alarm_id(alarm_id: str) -> tuple[AlarmKind, AlarmLevel, str]:
@@ -416,7 +431,13 @@ def monitored_values(
             out[AlarmKind.GAP_OPENING] = np.asarray(gap_max_m, dtype=np.float64) / heq
         elif gap_axial_m is not None:
             gax = np.asarray(gap_axial_m, dtype=np.float64)
-            out[AlarmKind.GAP_OPENING] = (2.0 * gax - gmin) / heq
+            w = 2.0 * gax  # (2 gax - gmin) / heq, in place: the same values
+            if w.shape == gmin.shape:
+                np.subtract(w, gmin, out=w)
+                np.divide(w, heq, out=w)
+            else:  # broadcasting: let numpy size it
+                w = (w - gmin) / heq
+            out[AlarmKind.GAP_OPENING] = w
     if contact_force_n is not None and closing_force_n is not None:
         fc = float(closing_force_n)
         if math.isfinite(fc) and fc > 0.0:
@@ -647,6 +668,10 @@ def _fmt(x: float, unit: str) -> str:
     return f"{x:.4g}"
 
 
+_FMAX = np.fmax.reduce
+_FMIN = np.fmin.reduce
+
+
 class _Stats:
     """Block extremes of one monitored value, computed once per kind and only if needed."""
 
@@ -659,15 +684,17 @@ class _Stats:
 
     @property
     def vmax(self) -> float:
-        if self._max is None:
-            self._max = float(np.fmax.reduce(self._v))
-        return self._max
+        m = self._max
+        if m is None:
+            m = self._max = float(_FMAX(self._v))
+        return m
 
     @property
     def vmin(self) -> float:
-        if self._min is None:
-            self._min = float(np.fmin.reduce(self._v))
-        return self._min
+        m = self._min
+        if m is None:
+            m = self._min = float(_FMIN(self._v))
+        return m
 
 
 class _Alarm:
@@ -790,6 +817,13 @@ class AlarmManager:
         self._now = _NAN
         self._version = 0
         self._changed_t = _NAN
+        self._fo_lazy = False  # see _lazy_begin
+        self._fo_init: dict[str, tuple] | None = None
+        # evaluation plan of update() (see _make_plan), valid while _gen is unchanged: every
+        # change of an alarm's configuration, condition, activity or shelving bumps _gen
+        self._gen = 0
+        self._plan: list[tuple] = []
+        self._plan_gen = -1
         declared: dict[AlarmKind, list[str]] = {}
         for k, names in (channels or {}).items():
             kind = AlarmKind(k)
@@ -850,6 +884,7 @@ class AlarmManager:
         return None
 
     def _add(self, a: _Alarm) -> None:
+        self._gen += 1
         self._alarms[a.id] = a
         self._by_kind.setdefault(a.kind, []).append(a)
 
@@ -872,6 +907,12 @@ class AlarmManager:
     def version(self) -> int:
         """Increases on every change of the standing alarms."""
         return self._version
+
+    @property
+    def generation(self) -> int:
+        """Increases whenever an alarm's configuration, condition, activity or shelving may
+        have changed (so what :meth:`condition` answers stays valid while it does not)."""
+        return self._gen
 
     def changed_since(self, version: int) -> bool:
         """True when the standing alarms changed after the snapshot with this ``version``
@@ -907,6 +948,7 @@ class AlarmManager:
         t_s or :attr:`now_s`), and it stays standing until acknowledged / reset.
         """
         with self._lock:
+            self._gen += 1
             if not isinstance(alarm_id, str) or alarm_id not in self._setpoints:
                 hint = ""
                 if isinstance(alarm_id, str) and alarm_id.count(".") == 2:
@@ -978,56 +1020,134 @@ class AlarmManager:
         if t.ndim != 1:
             raise ValueError(f"t_s must be one-dimensional, got shape {t.shape}")
         n = t.shape[0]
-        vals: dict[AlarmKind, np.ndarray] = {}
-        for k, arr in values.items():
-            try:
-                kind = AlarmKind(int(k))
-            except (ValueError, TypeError):
-                raise ValueError(f"unknown alarm kind {k!r}") from None
-            if kind in STATE_KINDS:
-                raise ValueError(f"{kind.name} is a state alarm: use set_state()")
-            v = np.asarray(arr, dtype=np.float64)
-            if v.shape != t.shape:
-                raise ValueError(f"{kind.name}: {v.shape} values for {t.shape} times")
-            vals[kind] = v
+        vals = self._values(t, values)
         if n == 0:
             return []
         if not (math.isfinite(t[0]) and math.isfinite(t[-1])):
             raise ValueError("t_s must be finite")
-        if n > 1 and not bool(np.all(t[1:] > t[:-1])):
+        if n > 1 and not (t[1:] > t[:-1]).all():
             i = int(np.flatnonzero(~(t[1:] > t[:-1]))[0])
             raise ValueError(f"t_s must be finite and strictly increasing: t[{i}]={t[i]!r}, "
                              f"t[{i + 1}]={t[i + 1]!r}")
+        return self._evaluate(t, vals)
+
+    def update_increasing(self, t: np.ndarray, values: Mapping[int, np.ndarray]
+                          ) -> list[AlarmEvent]:
+        """:meth:`update` for a caller that guarantees its times: t a non-empty
+        one-dimensional float64 array, finite and strictly increasing (the values are
+        checked as there)."""
+        return self._evaluate(t, self._values(t, values))
+
+    @staticmethod
+    def _values(t: np.ndarray, values: Mapping[int, np.ndarray]
+                ) -> dict[AlarmKind, np.ndarray]:
+        shape = t.shape
+        vals: dict[AlarmKind, np.ndarray] = {}
+        for k, arr in values.items():
+            if type(k) is AlarmKind:
+                kind = k
+            else:
+                try:
+                    kind = AlarmKind(int(k))
+                except (ValueError, TypeError):
+                    raise ValueError(f"unknown alarm kind {k!r}") from None
+            if kind in STATE_KINDS:
+                raise ValueError(f"{kind.name} is a state alarm: use set_state()")
+            v = np.asarray(arr, dtype=np.float64)
+            if v.shape != shape:
+                raise ValueError(f"{kind.name}: {v.shape} values for {t.shape} times")
+            vals[kind] = v
+        return vals
+
+    def _evaluate(self, t: np.ndarray, vals: dict[AlarmKind, np.ndarray]) -> list[AlarmEvent]:
+        """The evaluation of :meth:`update` on checked input."""
         with self._lock:
             last = self._last_sample_t
             if last is not None and not t[0] > last:
                 raise ValueError(f"time went backwards or repeated: block starts at {t[0]!r} s, "
                                  f"previous sample {last!r} s (call reset_time() on a jump)")
-            init = self._fo_set()
             protos: list[_Proto] = []
             t_end = float(t[-1])
-            for kind, alarms in self._by_kind.items():
-                if kind in STATE_KINDS:
-                    for a in alarms:
-                        self._advance_state(a, t_end, protos)
-                    continue
-                v = vals.get(kind)
-                stats = _Stats(v) if v is not None else None
-                for a in alarms:
-                    if v is None or not a.cfg.enabled:
-                        if a.shelved and a.shelved_until <= t_end:
-                            self._unshelve(a, a.shelved_until, "", True, protos)
+            self._fo_lazy = True  # see _lazy_begin
+            self._fo_init = None
+            try:
+                plan = self._plan if self._plan_gen == self._gen else self._make_plan()
+                for kind, state, alarms, thr, high in plan:
+                    if state:
+                        for a in alarms:
+                            if a.cond == a.active and not a.shelved:
+                                # nothing can be due (as _advance_state finds): the time only
+                                lt = a.last_t
+                                if lt is None or t_end > lt:
+                                    a.last_t = t_end
+                            else:
+                                self._advance_state(a, t_end, protos)
                         continue
-                    if a.shelved and a.shelved_until <= t_end:
-                        k = int(np.searchsorted(t, a.shelved_until, side="left"))
-                        self._eval(a, t[:k], v[:k], None, protos)
-                        self._unshelve(a, a.shelved_until, "", True, protos)
-                        self._eval(a, t[k:], v[k:], None, protos)
-                    else:
+                    v = vals.get(kind)
+                    stats = None
+                    if thr is not None and v is not None:
+                        # every alarm of the kind in service and quiet: none can change
+                        # unless the block's extreme reaches the nearest setpoint
+                        stats = _Stats(v)
+                        if high:
+                            m = stats._max = float(_FMAX(v))  # as stats.vmax
+                            if not m >= thr:
+                                continue
+                        else:
+                            m = stats._min = float(_FMIN(v))
+                            if not m <= thr:
+                                continue
+                    elif v is None and thr is not None:
+                        continue  # none shelved: nothing expires
+                    for a in alarms:
+                        cfg = a.cfg
+                        if v is None or not cfg.enabled:
+                            if a.shelved and a.shelved_until <= t_end:
+                                self._unshelve(a, a.shelved_until, "", True, protos)
+                            continue
+                        if a.shelved and a.shelved_until <= t_end:
+                            k = int(np.searchsorted(t, a.shelved_until, side="left"))
+                            self._eval(a, t[:k], v[:k], None, protos)
+                            self._unshelve(a, a.shelved_until, "", True, protos)
+                            self._eval(a, t[k:], v[k:], None, protos)
+                            continue
+                        if stats is None:
+                            stats = _Stats(v)
+                        if not (a.cond or a.active):
+                            # _eval's first test, here: healthy, nothing can happen
+                            if cfg.direction == HIGH:
+                                if not stats.vmax >= cfg.setpoint:
+                                    continue
+                            elif not stats.vmin <= cfg.setpoint:
+                                continue
                         self._eval(a, t, v, stats, protos)
-            self._last_sample_t = t_end
-            self._advance_now(t_end)
+                self._last_sample_t = t_end
+                if math.isnan(self._now) or t_end > self._now:  # _advance_now
+                    self._now = t_end
+            finally:
+                init = self._lazy_end()
             return self._finish(protos, init)
+
+    def _make_plan(self) -> list[tuple]:
+        """Per alarm kind (in evaluation order): (kind, state kind?, its alarms, nearest
+        setpoint, high?). The nearest setpoint (the lowest of "high" alarms, the highest of
+        "low" ones) is given when every alarm of the analog kind is in service, in no
+        condition, not active and not shelved, else None."""
+        plan = []
+        for kind, alarms in self._by_kind.items():
+            if kind in STATE_KINDS:
+                plan.append((kind, True, alarms, None, False))
+                continue
+            thr = None
+            high = bool(alarms) and alarms[0].cfg.direction == HIGH
+            if alarms and all(a.cfg.enabled and not (a.cond or a.active or a.shelved)
+                              and (a.cfg.direction == HIGH) == high for a in alarms):
+                sps = [a.cfg.setpoint for a in alarms]
+                thr = min(sps) if high else max(sps)
+            plan.append((kind, False, alarms, thr, high))
+        self._plan = plan
+        self._plan_gen = self._gen
+        return plan
 
     def _eval(self, a: _Alarm, t: np.ndarray, v: np.ndarray, stats: _Stats | None,
               protos: list[_Proto]) -> None:
@@ -1041,6 +1161,16 @@ class AlarmManager:
         n = t.shape[0]
         if n == 0:
             return
+        cond0 = a.cond
+        try:
+            self._eval_block(a, t, v, stats, protos)
+        finally:
+            if a.cond != cond0:
+                self._gen += 1
+
+    def _eval_block(self, a: _Alarm, t: np.ndarray, v: np.ndarray, stats: _Stats | None,
+                    protos: list[_Proto]) -> None:
+        n = t.shape[0]
         cfg = a.cfg
         high = cfg.direction == HIGH
         sp, db = cfg.setpoint, cfg.deadband
@@ -1137,6 +1267,9 @@ class AlarmManager:
             a.pend_ext = _NAN
 
     def _raise(self, a: _Alarm, t: float, value: float, protos: list[_Proto]) -> None:
+        self._gen += 1
+        if self._fo_lazy:
+            self._lazy_snapshot()
         if not a.standing:
             a.onset_s = a.since if a.since is not None else t
             a.extreme = a.pend_ext
@@ -1156,6 +1289,9 @@ class AlarmManager:
             self._emit(a, EventType.RAISED, t, protos)
 
     def _clear(self, a: _Alarm, t: float, value: float, protos: list[_Proto]) -> None:
+        self._gen += 1
+        if self._fo_lazy:
+            self._lazy_snapshot()
         a.active = False
         a.value = value
         a.text = self._transition_text(a, False, value)
@@ -1202,6 +1338,7 @@ class AlarmManager:
         if not math.isfinite(t):
             raise ValueError(f"t_s must be finite, got {t_s!r}")
         with self._lock:
+            self._gen += 1
             sp = self._setpoints.get(make_alarm_id(k, lv))
             if sp is None:
                 raise ValueError(f"no setpoint configured for {make_alarm_id(k, lv)}")
@@ -1263,15 +1400,18 @@ class AlarmManager:
         if not math.isfinite(t):
             raise ValueError(f"t_s must be finite, got {t_s!r}")
         with self._lock:
-            init = self._fo_set()
             protos: list[_Proto] = []
-            for a in self._alarms.values():
-                if a.analog:
-                    if a.shelved and a.shelved_until <= t:
-                        self._unshelve(a, a.shelved_until, "", True, protos)
-                else:
-                    self._advance_state(a, t, protos)
-            self._advance_now(t)
+            self._lazy_begin()
+            try:
+                for a in self._alarms.values():
+                    if a.analog:
+                        if a.shelved and a.shelved_until <= t:
+                            self._unshelve(a, a.shelved_until, "", True, protos)
+                    else:
+                        self._advance_state(a, t, protos)
+                self._advance_now(t)
+            finally:
+                init = self._lazy_end()
             return self._finish(protos, init)
 
     def reset_time(self, t_s: float | None = None) -> None:
@@ -1284,6 +1424,7 @@ class AlarmManager:
         if t_s is not None and not math.isfinite(float(t_s)):
             raise ValueError(f"t_s must be finite, got {t_s!r}")
         with self._lock:
+            self._gen += 1
             for a in self._alarms.values():
                 a.restart_timers()
                 if t_s is not None and a.shelved and math.isfinite(self._now):
@@ -1316,6 +1457,24 @@ class AlarmManager:
 
     def _fo_set(self) -> dict[str, tuple]:
         return {a.id: a.order_key() for a in self._alarms.values() if a.eligible}
+
+    # The first-out set before a batch of evaluation (update, tick) is taken only when the
+    # batch changes an alarm: eligibility and order keys change only in _raise, _clear and
+    # _unshelve (and every event comes from one of them), so a snapshot taken on entry to the
+    # first of those equals one taken at the start of the batch.
+    def _lazy_begin(self) -> None:
+        self._fo_lazy = True
+        self._fo_init = None
+
+    def _lazy_snapshot(self) -> None:
+        if self._fo_init is None:
+            self._fo_init = self._fo_set()
+
+    def _lazy_end(self) -> dict[str, tuple]:
+        self._fo_lazy = False
+        init = self._fo_init
+        self._fo_init = None
+        return {} if init is None else init
 
     def _finish(self, protos: list[_Proto], init: dict[str, tuple]) -> list[AlarmEvent]:
         """Order the events, fill in first-out as it was at each event, update the records."""
@@ -1490,6 +1649,7 @@ class AlarmManager:
                 return ManagementResult(False, f"{a.id} may not be shelved (configured)")
             t = float(t_s)
             again = a.shelved
+            self._gen += 1
             a.shelved = True
             a.shelved_until = t + d
             a.operator = op
@@ -1526,6 +1686,9 @@ class AlarmManager:
                   protos: list[_Proto]) -> None:
         """End shelving and re-evaluate: active -> re-annunciated; latched -> stays standing
         (unacknowledged if it tripped while shelved); otherwise normal."""
+        self._gen += 1
+        if self._fo_lazy:
+            self._lazy_snapshot()
         a.shelved = False
         a.shelved_until = _NAN
         if not a.active and not a.latched:
@@ -1628,6 +1791,7 @@ class AlarmManager:
         except ValueError as exc:
             raise StateFileError(str(exc)) from None
         with self._lock:
+            self._gen += 1
             for p in parsed:
                 aid = p["alarm_id"]
                 a = self._alarms.get(aid)

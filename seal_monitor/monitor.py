@@ -81,6 +81,10 @@ DANGER = AlarmLevel.DANGER
 _FLOAT_FIELDS = ("gap_m", "gap_axial_m", "rotor_ring_liftoff_m", "stator_separation_m",
                  "contact_force_n")
 _MAX_FAULT_RETRIES = 3  # engine failures tolerated within one chunk before giving it up
+# the state alarms (kind, level, channel) behind groups of fault reasons
+_AXIAL_FAULTS = ((AlarmKind.SENSOR_FAULT, ALERT, AXIAL), (AlarmKind.SENSOR_FAULT, DANGER, AXIAL))
+_ANGLE_FAULTS = ((AlarmKind.SENSOR_FAULT, ALERT, ANGLE),)
+_MODEL_FAULTS = ((AlarmKind.MODEL_FAULT, DANGER, ""), (AlarmKind.MODEL_FAULT, ALERT, ""))
 
 
 @dataclass
@@ -174,20 +178,41 @@ class MonitorOutput:
     latency_s: float = 0.0  # wall clock from arrival to output [s]
     shed: bool = False  # dropped by load shedding (all samples rejected)
 
+    # statistics of the finite gap values: computed once (by the monitor, or at the first
+    # use) for this gap_m array, which is not to be changed in place
+    def _stats(self) -> tuple[float, float, float]:
+        c = self.__dict__.get("_gap_stats")
+        if c is None or c[0] is not self.gap_m:
+            c = (self.gap_m, *_finite_stats(self.gap_m)[:3])
+            self._gap_stats = c
+        return c[1:]
+
     @property
     def gap_min_m(self) -> float:
-        g = self.gap_m[np.isfinite(self.gap_m)]
-        return float(g.min()) if g.size else math.nan
+        return self._stats()[0]
 
     @property
     def gap_max_m(self) -> float:
-        g = self.gap_m[np.isfinite(self.gap_m)]
-        return float(g.max()) if g.size else math.nan
+        return self._stats()[2]
 
     @property
     def gap_mean_m(self) -> float:
-        g = self.gap_m[np.isfinite(self.gap_m)]
-        return float(g.mean()) if g.size else math.nan
+        return self._stats()[1]
+
+
+def _finite_stats(x: np.ndarray) -> tuple[float, float, float, int, float]:
+    """(min, mean, max, count, sum) of the finite values of x, NaN (count 0) if none: as
+    ``g = x[np.isfinite(x)]; g.min(), g.mean(), g.max(), g.size, g.sum()`` give them."""
+    x = np.asarray(x)
+    if x.ndim == 1 and x.size and x.dtype == np.float64:
+        lo, hi = float(_MIN(x)), float(_MAX(x))
+        if math.isfinite(lo) and math.isfinite(hi):  # neither NaN (it propagates) nor inf
+            s = float(_SUM(x))
+            return lo, s / x.size, hi, int(x.size), s  # mean = sum / size, as numpy's
+    g = x[np.isfinite(x)]
+    if not g.size:
+        return math.nan, math.nan, math.nan, 0, 0.0
+    return float(g.min()), float(g.mean()), float(g.max()), int(g.size), float(g.sum())
 
 
 def load_spec(preset: str = "", seal_file: str = "") -> SealSpec:
@@ -238,13 +263,36 @@ def setpoints_for(spec: SealSpec) -> dict[str, AlarmSetpoint]:
 
 
 def _is_rate(x: Any) -> bool:
+    if type(x) is float:
+        return math.isfinite(x) and x > 0
     return (isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, bool)
             and math.isfinite(float(x)) and float(x) > 0)
 
 
 def _is_time(x: Any) -> bool:
+    if type(x) is float:
+        return math.isfinite(x)
     return (isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, bool)
             and math.isfinite(float(x)))
+
+
+_count = np.count_nonzero
+# what ndarray.min(), .max() and .sum() reduce with (without their Python wrappers)
+_MIN, _MAX, _SUM = np.minimum.reduce, np.maximum.reduce, np.add.reduce
+
+
+def _all_finite(x: np.ndarray) -> bool:
+    return _count(np.isfinite(x)) == x.size
+
+
+def _lohi_finite(x: np.ndarray, out: list) -> bool:
+    """All of x finite, by its extremes (a NaN propagates into them): out[1:] = min, max
+    (NaN for no samples)."""
+    if not x.size:
+        out[1] = out[2] = math.nan
+        return True
+    out[1], out[2] = float(_MIN(x)), float(_MAX(x))
+    return math.isfinite(out[1]) and math.isfinite(out[2])
 
 
 def _as_samples(raw: Any) -> tuple[np.ndarray | None, int]:
@@ -294,59 +342,104 @@ class _AngleBuffer:
     """Recent angle samples (time, value) for interpolation at axial sample times."""
 
     def __init__(self) -> None:
-        self.blocks: deque[tuple[np.ndarray, np.ndarray]] = deque()
+        # per block [times (None: not built yet, see _times), values, sample period, first
+        # time, last time, (t0, fs) when the times are t0 + np.arange(n) / fs, else None]
+        self.blocks: deque[list[Any]] = deque()
         self.end_s = -math.inf
         self.last_value = 0.0
         self.seen = False
         self.dt_s = 0.0
+        # the stored times are non-decreasing (each block's are, t0 + k / fs, and each block
+        # starts after the end of the ones before it): sample() need not sort them
+        self.ordered = True
+
+    @staticmethod
+    def _times(b: list[Any]) -> np.ndarray:
+        if b[0] is None:
+            t0, fs = b[5]
+            b[0] = t0 + np.arange(b[1].size) / fs
+        return b[0]
 
     @property
     def start_s(self) -> float:
-        return float(self.blocks[0][0][0]) if self.blocks else math.inf
+        return self.blocks[0][3] if self.blocks else math.inf
 
     def clear(self) -> None:
         self.blocks.clear()
         self.end_s = -math.inf
+        self.ordered = True
 
     def add(self, t: np.ndarray, v: np.ndarray, dt_s: float) -> None:
+        """A block of samples at non-decreasing times t (t0 + k / fs)."""
         if t.size == 0:
             return
-        self.blocks.append((t, v))
-        self.end_s = max(self.end_s, float(t[-1]))
-        self.last_value = float(v[-1])
+        self._add([t, v, dt_s, t.item(0), t.item(-1), None])
+
+    def add_block(self, t0: float, fs: float, v: np.ndarray) -> None:
+        """A whole block: the samples v at t0 + np.arange(n) / fs (built when needed; its
+        first and last times are t0 + 0.0 and t0 + (n - 1) / fs, bit for bit)."""
+        if v.size == 0:
+            return
+        self._add([None, v, 1.0 / fs, t0 + 0.0, t0 + (v.size - 1) / fs, (t0, fs)])
+
+    def _add(self, b: list[Any]) -> None:
+        first, last = b[3], b[4]
+        if self.blocks and not first > self.blocks[-1][4]:
+            self.ordered = False
+        self.blocks.append(b)
+        self.end_s = max(self.end_s, last)
+        self.last_value = b[1].item(-1)
         self.seen = True
-        self.dt_s = dt_s
+        self.dt_s = b[2]
 
     def prune(self, before_s: float) -> None:
         """Drop blocks entirely before ``before_s`` (keep the one that covers it)."""
-        while len(self.blocks) > 1 and self.blocks[1][0][0] <= before_s:
-            self.blocks.popleft()
+        blocks = self.blocks
+        while len(blocks) > 1 and blocks[1][3] <= before_s:
+            blocks.popleft()
 
     def drop_after(self, after_s: float) -> None:
         """Drop blocks starting after ``after_s`` (an old timeline after a jump back)."""
-        while self.blocks and self.blocks[-1][0][0] > after_s:
+        while self.blocks and self.blocks[-1][3] > after_s:
             self.blocks.pop()
-        self.end_s = float(self.blocks[-1][0][-1]) if self.blocks else -math.inf
+        self.end_s = self.blocks[-1][4] if self.blocks else -math.inf
 
     def covers(self, t0: float, t1: float) -> bool:
         tol = 1.5 * self.dt_s + 1e-9
         return bool(self.blocks) and self.start_s <= t0 + tol and self.end_s >= t1 - tol
 
-    def sample(self, t: np.ndarray) -> np.ndarray:
+    def sample(self, t: np.ndarray, key: tuple[float, float] | None = None) -> np.ndarray:
+        """The angle at times t (linear interpolation); key (t0, fs) when t is
+        t0 + np.arange(n) / fs."""
         if not self.blocks:
             return np.full(t.shape, self.last_value)
+        if self.ordered and t.size:
+            # the axial times are one angle block's own (same stamps and rate, the common
+            # case): np.interp returns the stored values at exact hits, as long as the times
+            # are strictly increasing (their spacing well above their rounding; the blocks
+            # are in strict order). The same key and size: the same times, bit for bit.
+            t_0, t_1 = t.item(0), t.item(-1)
+            for b in self.blocks:
+                if b[3] == t_0:
+                    vv = b[1]
+                    if (vv.size == t.size and b[4] == t_1
+                            and b[2] > 4.0 * math.ulp(max(abs(t_0), abs(t_1)))
+                            and ((key is not None and b[5] == key)
+                                 or bool((self._times(b) == t).all()))):
+                        return vv.copy()
+                    break
         if len(self.blocks) == 1:
-            tt, vv = self.blocks[0]
-            return np.interp(t, tt, vv)
-        tt = np.concatenate([b[0] for b in self.blocks])
+            b = self.blocks[0]
+            return np.interp(t, self._times(b), b[1])
+        tt = np.concatenate([self._times(b) for b in self.blocks])
         vv = np.concatenate([b[1] for b in self.blocks])
-        if np.any(np.diff(tt) <= 0):
+        if not self.ordered and np.any(np.diff(tt) <= 0):
             order = np.argsort(tt, kind="stable")
             tt, vv = tt[order], vv[order]
         return np.interp(t, tt, vv)
 
 
-@dataclass
+@dataclass(slots=True)
 class _Queued:
     """One axial input block on its way through the monitor."""
 
@@ -358,6 +451,8 @@ class _Queued:
     n: int
     wall_s: float
     reject: str = ""  # whole-block rejection reason ("" = fine)
+    valid: np.ndarray | None = None  # per sample: finite and within max_abs
+    lohi: tuple[float, float] | None = None  # min and max of the gap of a one-chunk block
     shed: bool = False
     pos: int = 0  # samples processed so far
     gap: list[np.ndarray] = field(default_factory=list)
@@ -411,6 +506,10 @@ class SealMonitor:
         self._force_reinit = ""
         self._flat = {AXIAL: (math.nan, math.nan), ANGLE: (math.nan, math.nan)}
         self._faults: dict[tuple[int, int, str], set[str]] = {}
+        # (kind, level, channel) -> (its reasons in _faults, alarm id)
+        self._fault_ids: dict[tuple[int, int, str], tuple[set[str], str]] = {}
+        self._fault_gen = 0  # increases on every change of a reason set
+        self._quiet_seen: dict[tuple, tuple] = {}  # see _quiet
         self._arrivals = {ch: deque(maxlen=50) for ch in CHANNELS}
         self._time_anchor: tuple[float, float] | None = None
         self._angle_committed = False
@@ -426,6 +525,10 @@ class SealMonitor:
         self.max_latency_s = 0.0  # since the last diagnostics(reset_window=True)
         self.notes: deque[str] = deque(maxlen=20)
         self.closing_force_n = self.twin.cc.closing_force_n
+        # the gap of the last _advance result in one piece, with its min and max
+        self._adv_lohi: list = [None, math.nan, math.nan]
+        self._three = spec.model_type == "three_mass"  # monitored: rotor ring lift-off
+        self._contact = spec.model_type == "contact_single"  # stator ring separation
         self._orphan_events: list[AlarmEvent] = []
         self._gap_window: list[float] = [math.inf, -math.inf, 0.0, 0.0]  # min, max, sum, n
         self._gap_last = (math.nan, math.nan, math.nan)
@@ -494,17 +597,47 @@ class SealMonitor:
         """Set or clear one reason of a state alarm; its condition stands while any reason
         does. The alarm manager is told only when its condition changes (a condition
         restored from a state file is cleared by the first good data too)."""
-        key = (int(kind), int(level), ch)
-        reasons = self._faults.setdefault(key, set())
+        ent = self._fault_ids.get((kind, level, ch))
+        if ent is None:
+            ent = self._fault_entry(kind, level, ch)
+        reasons, aid = ent
         if active:
-            reasons.add(reason)
-        else:
+            if reason not in reasons:
+                reasons.add(reason)
+                self._fault_gen += 1
+        elif reason in reasons:
             reasons.discard(reason)
+            self._fault_gen += 1
         want = bool(reasons)
-        if want == self.alarms.condition(make_alarm_id(kind, level, ch)):
+        if want == self.alarms.condition(aid):
             return []
         return self.alarms.set_state(kind, level, want, self._fault_time(t_s),
                                      text, channel=ch)
+
+    def _fault_entry(self, kind: AlarmKind, level: AlarmLevel, ch: str
+                     ) -> tuple[set[str], str]:
+        ent = (self._faults.setdefault((int(kind), int(level), ch), set()),
+               make_alarm_id(kind, level, ch))
+        self._fault_ids[(kind, level, ch)] = ent
+        return ent
+
+    def _quiet(self, keys: tuple[tuple[AlarmKind, AlarmLevel, str], ...]) -> bool:
+        """No reason stands behind these state alarms and none has its condition: clearing
+        any of their reasons (``_fault`` with active False) changes nothing. (Remembered
+        while neither the reasons nor the alarms changed.)"""
+        mgr = self.alarms
+        gens = (mgr, mgr.generation, self._fault_gen)
+        if self._quiet_seen.get(keys) == gens:
+            return True
+        cond = mgr.condition
+        ids = self._fault_ids
+        for key in keys:
+            ent = ids.get(key)
+            reasons, aid = ent if ent is not None else self._fault_entry(*key)
+            if reasons or cond(aid):
+                return False
+        self._quiet_seen[keys] = gens
+        return True
 
     def fault_reasons(self) -> dict[str, list[str]]:
         """The reasons standing behind each state alarm condition (for diagnostics)."""
@@ -525,8 +658,36 @@ class SealMonitor:
     # ------------------------------------------------------------------ inputs
     def _convert(self, ch: str, raw: np.ndarray) -> np.ndarray:
         c = self.config.axial if ch == AXIAL else self.config.angle
+        k = c.sign * c.scale
         with np.errstate(all="ignore"):
-            return c.sign * c.scale * raw + c.offset
+            if k == 1.0:  # 1.0 * x is x, bit for bit (NaN included)
+                return raw + c.offset
+            return k * raw + c.offset
+
+    @staticmethod
+    def _valid(v: np.ndarray, max_abs: float) -> np.ndarray:
+        """Finite and within +-max_abs (a NaN compares false, and so does inf while max_abs
+        is finite)."""
+        if max_abs < math.inf:
+            return np.abs(v) <= max_abs
+        return np.isfinite(v) & (np.abs(v) <= max_abs)
+
+    def _convert_valid(self, ch: str, raw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The converted samples and which are valid: ``_convert`` and ``_valid``.
+
+        Without a conversion (sign * scale 1, offset +-0: the usual case) z = x + offset has
+        the magnitudes of x, so the validity is read off x (comparisons raise no
+        floating-point error, not even for a signalling NaN); and when every sample is
+        valid, x + offset cannot raise one, so it needs no error-state context (costly per
+        block)."""
+        c = self.config.axial if ch == AXIAL else self.config.angle
+        if c.sign * c.scale == 1.0 and c.offset == 0.0:
+            valid = self._valid(raw, c.max_abs)
+            if _count(valid) == valid.size:
+                return raw + c.offset, valid  # as 1.0 * x + offset, bit for bit
+            return self._convert(ch, raw), valid
+        z = self._convert(ch, raw)
+        return z, self._valid(z, c.max_abs)
 
     def _block_problem(self, ch: str, t0_s: Any, rate_hz: Any, x: np.ndarray | None,
                        n: int) -> str:
@@ -558,16 +719,18 @@ class SealMonitor:
         arr = self._arrivals[ch]
         if not (rates and _is_time(t0) and n > 0):
             return
-        end = float(t0) + (n - 1) / fs if math.isfinite(fs) and fs > 0 else float(t0)
+        t0f = float(t0)
+        ck = float(clock_s) if clock_s is not None and _is_time(clock_s) else None
+        end = t0f + (n - 1) / fs if math.isfinite(fs) and fs > 0 else t0f
         if math.isfinite(end):
             st.arrival_end_s = end
-            st.last_arrival_clock_s = (float(clock_s) if clock_s is not None
-                                       and _is_time(clock_s) else math.nan)
-        if arr and (float(t0) <= arr[-1][0] or float(t0) - arr[-1][0] > self.config.reinit_gap_s
-                    + arr[-1][1] / max(st.sample_rate_hz, 1e-9)):
-            arr.clear()  # a discontinuity: measure the rates afresh
-        c = float(clock_s) if clock_s is not None and _is_time(clock_s) else float(t0)
-        arr.append((float(t0), n, c))
+            st.last_arrival_clock_s = math.nan if ck is None else ck
+        if arr:
+            last = arr[-1]
+            if t0f <= last[0] or t0f - last[0] > self.config.reinit_gap_s + last[1] / max(
+                    st.sample_rate_hz, 1e-9):
+                arr.clear()  # a discontinuity: measure the rates afresh
+        arr.append((t0f, n, t0f if ck is None else ck))
 
     def _rate_seen(self, ch: str, rate_hz: float) -> None:
         st = self.stats[ch]
@@ -630,8 +793,10 @@ class SealMonitor:
         t0 = float(t0_s)
         fs = float(fs_in)
         self._rate_seen(ANGLE, fs)
-        v = self._convert(ANGLE, x)
-        t = t0 + np.arange(n) / fs
+        v, good = self._convert_valid(ANGLE, x)
+        t_first = t0 + 0.0  # t[0] and t[-1] of t = t0 + np.arange(n) / fs, bit for bit
+        t_last = t0 + (n - 1) / fs
+        t: np.ndarray | None = None  # built only when needed
         if self._angle.seen and t0 < self._angle.end_s - cfg.reinit_gap_s:
             st.time_jumps_back += 1
             self.notes.append(f"angle: stamp jumped back {self._angle.end_s - t0:.3f} s: "
@@ -639,10 +804,15 @@ class SealMonitor:
             self._angle.clear()
             st.last_stamp_s = math.nan
             self._flat[ANGLE] = (math.nan, math.nan)
-        good = np.isfinite(v) & (np.abs(v) <= cfg.angle.max_abs)
-        keep = good & (t > self._angle.end_s)
-        nbad = n - int(good.sum())
-        ndup = int((good & ~keep).sum())
+        ngood = int(_count(good))
+        nbad = n - ngood
+        if t_first > self._angle.end_s:  # the times increase: all after the end
+            keep = good
+            ndup = 0
+        else:
+            t = t0 + np.arange(n) / fs
+            keep = good & (t > self._angle.end_s)
+            ndup = ngood - int(_count(keep))
         st.samples_invalid += nbad
         st.samples_duplicate += ndup
         st.samples_rejected += nbad + ndup
@@ -655,18 +825,27 @@ class SealMonitor:
             st.last_problem = f"{ndup} angle samples overlap earlier ones: rejected"
         if math.isnan(st.first_stamp_s):
             st.first_stamp_s = t0
-        st.last_stamp_s = float(t[-1]) if not math.isfinite(st.last_stamp_s) else max(
-            st.last_stamp_s, float(t[-1]))
+        st.last_stamp_s = t_last if not math.isfinite(st.last_stamp_s) else max(
+            st.last_stamp_s, t_last)
         events: list[AlarmEvent] = []
-        events += self._fault(AlarmKind.SENSOR_FAULT, ALERT, ANGLE, "block", False, t0, "")
         if st.stale:
             st.stale = False
-        events += self._fault(AlarmKind.SENSOR_FAULT, ALERT, ANGLE, "stale", False, t0,
-                              "angle data back")
-        events += self._fault(AlarmKind.SENSOR_FAULT, ALERT, ANGLE, "invalid", nbad > 0, t0,
-                              f"angle: {st.last_problem}" if nbad else "angle OK")
-        events += self._flatline(ANGLE, t0, float(t[-1]), x[np.isfinite(x)])
-        self._angle.add(t[keep], v[keep], 1.0 / fs)
+        quiet = not nbad and self._quiet(_ANGLE_FAULTS)
+        if not quiet:  # else these clears are no-ops
+            events += self._fault(AlarmKind.SENSOR_FAULT, ALERT, ANGLE, "block", False, t0, "")
+            events += self._fault(AlarmKind.SENSOR_FAULT, ALERT, ANGLE, "stale", False, t0,
+                                  "angle data back")
+            events += self._fault(AlarmKind.SENSOR_FAULT, ALERT, ANGLE, "invalid", nbad > 0,
+                                  t0, f"angle: {st.last_problem}" if nbad else "angle OK")
+        # a good sample is a finite raw one (k * x + offset finite needs x finite)
+        events += self._flatline(ANGLE, t0, t_last, x if nbad == 0 else x[np.isfinite(x)],
+                                 quiet)
+        if nbad == 0 and ndup == 0:
+            self._angle.add_block(t0, fs, v)
+        else:
+            if t is None:
+                t = t0 + np.arange(n) / fs
+            self._angle.add(t[keep], v[keep], 1.0 / fs)
         # bounded history: what alignment needs plus angle_keep_s (an axial stream lagging
         # more than that is reported as channels drifting apart)
         self._angle.prune(self._angle.end_s - max(cfg.angle_keep_s, 2 * cfg.channel_skew_s))
@@ -704,15 +883,17 @@ class SealMonitor:
             self._queue.append(q)
             return
         assert x is not None
-        z = self._convert(AXIAL, x)
+        z, valid = self._convert_valid(AXIAL, x)
         q = _Queued(t0, rate, x, z, str(frame_id), n, wall)
+        q.valid = valid
         # mild reordering: insert among the blocks not started yet, by stamp
-        start = 1 if self._queue and self._queue[0].started else 0
-        items = list(self._queue)[start:]
         pos = len(self._queue)
-        if items and not any(i.reject for i in items) and (
-                items[-1].t0 - self.config.reinit_gap_s < t0 < items[-1].t0):
-            pos = bisect.bisect_right([i.t0 for i in items], t0) + start
+        if pos:
+            start = 1 if self._queue[0].started else 0
+            items = list(self._queue)[start:]
+            if items and not any(i.reject for i in items) and (
+                    items[-1].t0 - self.config.reinit_gap_s < t0 < items[-1].t0):
+                pos = bisect.bisect_right([i.t0 for i in items], t0) + start
         self._rate_seen(AXIAL, rate)
         self._arrival(AXIAL, t0_s, n, clock_s, fs=rate)
         st.samples_queued += n
@@ -730,6 +911,8 @@ class SealMonitor:
         """Work the queue: process the axial chunks whose angle is there (or that waited
         long enough), for at most ``max_wall_s`` [s] of wall time (None: no limit). Returns
         the outputs of the blocks completed, in input order."""
+        if not self._queue:
+            return []
         outs: list[MonitorOutput] = []
         start = time.perf_counter()
         while self._queue:
@@ -816,27 +999,39 @@ class SealMonitor:
         latency = max(time.monotonic() - q.wall_s, 0.0)
         # an oversize block gets no per-sample NaN echo (it would be as large as the block)
         m = 0 if n > self.config.max_block_samples else n
-        return MonitorOutput(q.t0, q.frame_id, q.fs, None, np.full(m, math.nan),
-                             np.full(m, math.nan), n, n, False, events, notes, 0.0, latency,
-                             shed=q.shed)
+        gap = np.full(m, math.nan)
+        out = MonitorOutput(q.t0, q.frame_id, q.fs, None, gap, np.full(m, math.nan), n, n,
+                            False, events, notes, 0.0, latency, shed=q.shed)
+        out._gap_stats = (gap, math.nan, math.nan, math.nan)
+        return out
 
     def _finish(self, q: _Queued) -> MonitorOutput:
-        gap = np.concatenate(q.gap) if q.gap else np.full(q.n, math.nan)
-        lift = np.concatenate(q.lift) if q.lift else np.full(q.n, math.nan)
+        if len(q.gap) == 1:  # the chunk's own arrays (nothing else holds them)
+            gap, lift = q.gap[0], q.lift[0]
+        else:
+            gap = np.concatenate(q.gap) if q.gap else np.full(q.n, math.nan)
+            lift = np.concatenate(q.lift) if q.lift else np.full(q.n, math.nan)
         latency = max(time.monotonic() - q.wall_s, 0.0)
         self.last_latency_s = latency
         self.max_latency_s = max(self.max_latency_s, latency)
-        g = gap[np.isfinite(gap)]
-        if g.size:
+        lohi = q.lohi if len(q.gap) == 1 else None
+        if lohi is not None and math.isfinite(lohi[0]) and math.isfinite(lohi[1]):
+            s = float(_SUM(gap))  # all finite: as _finite_stats finds
+            stats = (lohi[0], s / gap.size, lohi[1], int(gap.size), s)
+        else:
+            stats = _finite_stats(gap)
+        if stats[3]:
             w = self._gap_window
-            w[0] = min(w[0], float(g.min()))
-            w[1] = max(w[1], float(g.max()))
-            w[2] += float(g.sum())
-            w[3] += g.size
-            self._gap_last = (float(g.min()), float(g.mean()), float(g.max()))
-        return MonitorOutput(q.t0, q.frame_id, q.fs, concat_results(q.results), gap, lift,
-                             q.n, q.rejected, q.angle_used, q.events, q.notes, q.proc_s,
-                             latency)
+            w[0] = min(w[0], stats[0])
+            w[1] = max(w[1], stats[2])
+            w[2] += stats[4]
+            w[3] += stats[3]
+            self._gap_last = stats[:3]
+        out = MonitorOutput(q.t0, q.frame_id, q.fs, concat_results(q.results), gap, lift,
+                            q.n, q.rejected, q.angle_used, q.events, q.notes, q.proc_s,
+                            latency)
+        out._gap_stats = (gap, *stats[:3])
+        return out
 
     def _give_up_chunk(self, q: _Queued, i0: int, i1: int, why: str) -> None:
         """Count a chunk that could not be processed at all as rejected (model fault)."""
@@ -865,6 +1060,8 @@ class SealMonitor:
 
     def take_events(self) -> list[AlarmEvent]:
         """Events produced outside a processed block (angle faults, ticks)."""
+        if not self._orphan_events:
+            return []
         ev = list(self._orphan_events)
         self._orphan_events.clear()
         return ev
@@ -899,19 +1096,26 @@ class SealMonitor:
         self._flat[AXIAL] = (math.nan, math.nan)
 
     def _process_chunk(self, q: _Queued, i0: int, i1: int) -> None:
+        # Healthy blocks take the short way through here: no mask is built while every
+        # sample is kept (keep is None) and valid (bad is None) and the engine did not fail
+        # (fault is None); the values are those the masks would give.
         wall0 = time.perf_counter()
         cfg = self.config
         st = self.stats[AXIAL]
         fs = q.fs
         dt = 1.0 / fs
-        z = q.z[i0:i1]
-        raw = q.raw[i0:i1]
+        if i0 == 0 and i1 == q.n:  # the whole block
+            z, raw, valid = q.z, q.raw, q.valid
+        else:
+            z, raw, valid = q.z[i0:i1], q.raw[i0:i1], q.valid[i0:i1]
         n = z.size
-        t = q.t0 + (i0 + np.arange(n)) / fs  # as the angle times: bitwise equal stamps
+        # q.t0 + (i0 + k) / fs, as the angle times (t0 + k / fs): bitwise equal stamps
+        t = np.arange(i0, i0 + n) / fs
+        t += q.t0
         events = self.take_events()
         notes: list[str] = []
-        valid = np.isfinite(z) & (np.abs(z) <= cfg.axial.max_abs)
-        keep = np.ones(n, bool)
+        n_valid = int(_count(valid))
+        keep: np.ndarray | None = None  # None: all samples kept
         reinit_why = self._force_reinit
         jump_back = False
         bridge_t = bridge_z = None
@@ -949,19 +1153,24 @@ class SealMonitor:
                 elif not reinit_why:
                     notes.append(f"gap of {delta * 1e3:.1f} ms ({n_miss} samples missing): "
                                  "bridged")
-                    first = z[valid][0] if valid.any() else (self._last_z or 0.0)
+                    first = z[valid][0] if n_valid else (self._last_z or 0.0)
                     last = self._last_z if self._last_z is not None else first
                     bridge_t = self._last_t + np.arange(1, n_miss + 1) * (
                         (t[0] - self._last_t) / (n_miss + 1))
                     bridge_z = np.interp(bridge_t, [self._last_t, t[0]], [last, first])
-        if keep.any() and not jump_back:
+        if keep is None:
+            kept, use, n_use = n, valid, n_valid
+        else:
+            kept = int(_count(keep))
+            use = keep & valid
+            n_use = int(_count(use))
+        if kept and not jump_back:
             self._old_run_s = 0.0
-        use = keep & valid
         if jump_back:
             self._timeline_reset(float(t[0]))
             self._old_run_s = 0.0
         if reinit_why:
-            if use.any():
+            if n_use:
                 k = int(np.argmax(use))
                 a0 = (float(self._angle.sample(t[k:k + 1])[0]) if self.angle_active else 0.0)
                 events += self._reinit(float(z[k]), a0, float(t[k]), reinit_why)
@@ -974,25 +1183,30 @@ class SealMonitor:
             self._last_t = None
             self._last_z = None
             bridge_t = bridge_z = None
-        n_dup = n - int(keep.sum())
-        n_bad = int((keep & ~valid).sum())
-        gap = np.full(n, math.nan)
-        lift = np.full(n, math.nan)
+        n_dup = n - kept
+        n_bad = kept - n_use  # kept but not valid
+        gap = lift = None
         res: BlockResult | None = None
         n_fault = 0
-        idx = np.nonzero(keep)[0]
         angle_used = False
-        if idx.size:  # sensor state first: stamped at its samples, before the alarm update
-            events += self._sensor_state(t[idx], valid[idx], raw[idx], bool(use.any()), notes)
-        if idx.size and (use.any() or self._last_z is not None):
-            zz = z[idx].copy()
-            bad = ~valid[idx]
-            if bad.any():  # hold the last good value (no information, not zero)
+        idx = None if keep is None else np.nonzero(keep)[0]
+        if kept:  # sensor state first: stamped at its samples, before the alarm update
+            if idx is None:
+                tk, vk, rk = t, valid, raw
+            else:
+                tk, vk, rk = t[idx], valid[idx], raw[idx]
+            events += self._sensor_state(tk, vk, rk, n_use > 0, notes, n_bad)
+        if kept and (n_use or self._last_z is not None):
+            # the twin only reads its input: the chunk's own converted samples will do
+            zz = z if idx is None else z[idx]
+            bad = None
+            if n_bad:  # hold the last good value (no information, not zero)
+                bad = ~vk
                 first_good = self._last_z if self._last_z is not None else zz[~bad][0]
                 pos = np.where(~bad, np.arange(zz.size), -1)
                 pos = np.maximum.accumulate(pos)
                 zz = np.where(pos >= 0, zz[np.maximum(pos, 0)], first_good)
-            tt = t[idx]
+            tt = tk
             aa = None
             if self.angle_active:
                 angle_used = True
@@ -1003,10 +1217,10 @@ class SealMonitor:
                     self.stats[ANGLE].last_problem = why
                     events += self._fault(AlarmKind.SENSOR_FAULT, ALERT, ANGLE, "skew", True,
                                           float(tt[0]), f"angle: {why}")
-                else:
+                elif not self._quiet(_ANGLE_FAULTS):
                     events += self._fault(AlarmKind.SENSOR_FAULT, ALERT, ANGLE, "skew",
                                           False, float(tt[0]), "angle aligned again")
-                aa = self._angle.sample(tt)
+                aa = self._angle.sample(tt, (q.t0, fs) if i0 == 0 and idx is None else None)
                 self._angle.prune(float(tt[0]) - 2 * self._angle.dt_s)
             if bridge_z is not None and bridge_t is not None and bridge_t.size:
                 ab = self._angle.sample(bridge_t) if aa is not None else None
@@ -1014,50 +1228,81 @@ class SealMonitor:
                 events += self._advance(bridge_t, bfs, bridge_z, ab)[2]
             res, fault, ev = self._advance(tt, fs, zz, aa)
             events += ev
-            n_fault = int((fault & ~bad).sum())
-            none = bad | fault
-            gap[idx] = np.where(none, math.nan, res.gap_m)
-            lift[idx] = np.where(none, math.nan, res.rotor_ring_liftoff_m)
+            if fault is None:
+                none = bad
+            elif bad is None:
+                none = fault
+                n_fault = int(_count(fault))
+            else:
+                n_fault = int(_count(fault & ~bad))
+                none = bad | fault
+            if none is None:
+                g_m, ga_m, cf_n = res.gap_m, res.gap_axial_m, res.contact_force_n
+                lo_m, ss_m = res.rotor_ring_liftoff_m, res.stator_separation_m
+            else:
+                g_m = np.where(none, math.nan, res.gap_m)
+                ga_m = np.where(none, np.nan, res.gap_axial_m)
+                cf_n = np.where(none, np.nan, res.contact_force_n)
+                lo_m = np.where(none, math.nan, res.rotor_ring_liftoff_m)
+                ss_m = np.where(none, np.nan, res.stator_separation_m) if self._contact else None
+            if idx is None:
+                # per input sample; never the twin's own arrays (the output carries both)
+                gap = res.gap_m.copy() if none is None else g_m
+                lift = res.rotor_ring_liftoff_m.copy() if none is None else lo_m
+                if none is None and i0 == 0 and self._adv_lohi[0] is res.gap_m:
+                    q.lohi = (self._adv_lohi[1], self._adv_lohi[2])  # the block's gap
+            else:
+                gap = np.full(n, math.nan)
+                lift = np.full(n, math.nan)
+                gap[idx] = g_m
+                lift[idx] = lo_m
             self._last_t = float(tt[-1])
             self._last_dt = dt
             self._last_z = float(zz[-1])
-            three = self.spec.model_type == "three_mass"
-            contact = self.spec.model_type == "contact_single"
             vals = monitored_values(
-                gap_min_m=np.where(none, np.nan, res.gap_m),
+                gap_min_m=g_m,
                 gap_equilibrium_m=self.twin.equilibrium_gap_m,
-                gap_axial_m=np.where(none, np.nan, res.gap_axial_m),
-                contact_force_n=np.where(none, np.nan, res.contact_force_n),
+                gap_axial_m=ga_m,
+                contact_force_n=cf_n,
                 closing_force_n=self.closing_force_n,
-                rotor_ring_liftoff_m=np.where(none, np.nan, res.rotor_ring_liftoff_m)
-                if three else None,
-                stator_separation_m=np.where(none, np.nan, res.stator_separation_m)
-                if contact else None,
+                rotor_ring_liftoff_m=lo_m if self._three else None,
+                stator_separation_m=ss_m if self._contact else None,
             )
+            # t0 + k / fs for increasing k strictly increases while the sample period is well
+            # above the rounding of the times (always, but at absurd stamps and rates)
+            update = (self.alarms.update_increasing if dt > 4.0 * math.ulp(max(
+                abs(q.t0), (i0 + n) / fs, abs(float(t[0])), abs(float(t[-1]))))
+                else self.alarms.update)
             try:
-                events += self.alarms.update(tt, vals)
+                events += update(tt, vals)
             except ValueError as exc:  # time base confusion: never lose the block's alarms
                 self.notes.append(f"alarm time base reset: {exc}")
                 self.alarms.reset_time(float(tt[0]))
-                events += self.alarms.update(tt, vals)
-            ok_after = ~fault
-            if ok_after.any():
-                t_ok = float(tt[int(np.nonzero(ok_after)[0][-1])])
-                if not fault[-1]:
-                    events += self._fault(AlarmKind.MODEL_FAULT, DANGER, "", "engine", False,
-                                          t_ok, "twin advancing again")
-                    events += self._fault(AlarmKind.MODEL_FAULT, DANGER, "", "internal",
-                                          False, t_ok, "twin advancing again")
-                    events += self._fault(AlarmKind.MODEL_FAULT, ALERT, "", "reinit", False,
-                                          t_ok, "twin running after re-initialisation")
+                events += update(tt, vals)
+            if fault is None:  # the twin advanced over the last sample
+                t_ok = float(tt[-1])
+                advancing = True
+            else:
+                ok_after = ~fault
+                advancing = False
+                if ok_after.any():
+                    t_ok = float(tt[int(np.nonzero(ok_after)[0][-1])])
+                    advancing = not fault[-1]
+            if advancing and not self._quiet(_MODEL_FAULTS):
+                events += self._fault(AlarmKind.MODEL_FAULT, DANGER, "", "engine", False,
+                                      t_ok, "twin advancing again")
+                events += self._fault(AlarmKind.MODEL_FAULT, DANGER, "", "internal",
+                                      False, t_ok, "twin advancing again")
+                events += self._fault(AlarmKind.MODEL_FAULT, ALERT, "", "reinit", False,
+                                      t_ok, "twin running after re-initialisation")
             self.measurement_processed_s += n * dt
-        elif idx.size:
-            self._last_t = float(t[idx[-1]])
+        elif kept:
+            self._last_t = float(t[-1] if idx is None else t[idx[-1]])
             self._last_dt = dt
         if n_miss:
             st.samples_missing += n_miss
         # commit the counts
-        n_proc = int(use.sum()) - n_fault
+        n_proc = n_use - n_fault
         st.samples_queued -= n
         st.samples_processed += n_proc
         st.samples_duplicate += n_dup
@@ -1066,10 +1311,13 @@ class SealMonitor:
         st.samples_rejected += n - n_proc
         if math.isnan(st.first_stamp_s):
             st.first_stamp_s = float(t[0])
-        if idx.size:
-            tl = float(t[idx[-1]])
+        if kept:
+            tl = float(t[-1] if idx is None else t[idx[-1]])
             st.last_stamp_s = tl if not math.isfinite(st.last_stamp_s) else max(
                 st.last_stamp_s, tl)
+        if gap is None:
+            gap = np.full(n, math.nan)
+            lift = np.full(n, math.nan)
         q.gap.append(gap)
         q.lift.append(lift)
         if res is not None:
@@ -1085,14 +1333,16 @@ class SealMonitor:
         self.wall_processing_s += wall
 
     def _advance(self, t: np.ndarray, fs: float, z: np.ndarray, a: np.ndarray | None
-                 ) -> tuple[BlockResult, np.ndarray, list[AlarmEvent]]:
+                 ) -> tuple[BlockResult, np.ndarray | None, list[AlarmEvent]]:
         """Advance the twin over samples; an engine failure at a sample (status, non-finite
         state or output, exception) is a MODEL_FAULT there, the twin re-initialised at the
-        next sample. Returns the result (NaN at failed samples), the failure mask, events."""
+        next sample. Returns the result (NaN at failed samples), the failure mask (None when
+        nothing failed), events."""
         n = z.size
         events: list[AlarmEvent] = []
-        fault = np.zeros(n, bool)
+        fault: np.ndarray | None = None
         pieces: list[tuple[int, BlockResult]] = []
+        self._adv_lohi[0] = None
         k0 = 0
         tries = 0
         t0 = float(t[0])
@@ -1109,22 +1359,25 @@ class SealMonitor:
                 if not r.ok:
                     done = max(0, min(int(r.samples_done), n - k0 - 1))
                     status = f"engine status {r.status} after {r.samples_done} samples"
-                else:
+                elif not (_lohi_finite(r.gap_m, self._adv_lohi) and _all_finite(r.gap_axial_m)
+                          and (self.twin.y is None or _all_finite(self.twin.y))):
                     fin = np.isfinite(r.gap_m) & np.isfinite(r.gap_axial_m)
-                    if not fin.all() or (self.twin.y is not None
-                                         and not np.all(np.isfinite(self.twin.y))):
-                        done = int(np.argmin(fin)) if not fin.all() else n - k0 - 1
-                        status = "non-finite twin state or output"
+                    done = int(np.argmin(fin)) if not fin.all() else n - k0 - 1
+                    status = "non-finite twin state or output"
             except Exception as exc:  # noqa: BLE001 - numerical trouble in the engine
                 done = 0
                 r = None
                 status = f"engine raised {exc!r}"
             if status == "OK" and r is not None:
                 pieces.append((k0, r))
+                if k0 == 0:  # the result is this one: its gap's extremes are known
+                    self._adv_lohi[0] = r.gap_m
                 break
             if r is not None and done > 0:
                 pieces.append((k0, _slice_result(r, 0, done)))
             kf = k0 + done
+            if fault is None:
+                fault = np.zeros(n, bool)
             fault[kf] = True
             self.model_faults += 1
             why = f"twin could not advance at t={t0 + kf / fs:.6f} s ({status})"
@@ -1142,9 +1395,10 @@ class SealMonitor:
         return self._assemble(t, pieces, n, fault), fault, events
 
     def _assemble(self, t: np.ndarray, pieces: list[tuple[int, BlockResult]], n: int,
-                  fault: np.ndarray) -> BlockResult:
+                  fault: np.ndarray | None) -> BlockResult:
         if len(pieces) == 1 and pieces[0][0] == 0 and pieces[0][1].gap_m.size == n:
             return pieces[0][1]
+        failed = fault is not None and bool(fault.any())
         cc = self.twin.cc
         nr, ni = cc.n_rings, len(cc.interface_names)
         arrs = {f: np.full(n, math.nan) for f in _FLOAT_FIELDS}
@@ -1164,37 +1418,48 @@ class SealMonitor:
             evs += r.events
             done += m
         return BlockResult(t_s=t, **arrs, face_contact=face, ring_z_m=ring,
-                           interface_contact=ic, ok=not fault.any(),
-                           status=0 if not fault.any() else -1, samples_done=done,
+                           interface_contact=ic, ok=not failed,
+                           status=0 if not failed else -1, samples_done=done,
                            steps=steps, rejected_steps=rej, events=evs)
 
-    def _flatline(self, ch: str, t0: float, t1: float, fin: np.ndarray) -> list[AlarmEvent]:
-        """Flat-line detection on the raw samples (identical for flatline_s)."""
+    def _flatline(self, ch: str, t0: float, t1: float, fin: np.ndarray, quiet: bool = False
+                  ) -> list[AlarmEvent]:
+        """Flat-line detection on the raw samples (identical for flatline_s). quiet: the
+        channel's sensor alarms are known quiet (then a clear is a no-op, not made)."""
         cfg = self.config.axial if ch == AXIAL else self.config.angle
         start, val = self._flat[ch]
         if fin.size:
-            if np.all(fin == fin[0]) and (math.isnan(val) or fin[0] == val):
+            last = fin.item(-1)
+            if (last == fin.item(0) and bool(np.all(fin == fin[0]))
+                    and (math.isnan(val) or fin[0] == val)):
                 if math.isnan(start):
                     start = t0
                 val = float(fin[0])
             else:
-                start, val = math.nan, float(fin[-1])
+                start, val = math.nan, last
             self._flat[ch] = (start, val)
         flat = (not math.isnan(start)) and t1 - start >= cfg.flatline_s
         st = self.stats[ch]
         if flat and not st.flatlined:
             st.last_problem = f"flat-lined for {t1 - start:.2f} s"
         st.flatlined = flat
+        if quiet and not flat:
+            return []
         level = DANGER if ch == AXIAL else ALERT
         return self._fault(AlarmKind.SENSOR_FAULT, level, ch, "flatline", flat, t0,
                            f"{ch}: {st.last_problem}" if flat else f"{ch}: signal moves again")
 
     def _sensor_state(self, t: np.ndarray, good: np.ndarray, raw: np.ndarray, any_good: bool,
-                      notes: list[str]) -> list[AlarmEvent]:
+                      notes: list[str], nbad: int | None = None) -> list[AlarmEvent]:
         st = self.stats[AXIAL]
         ev: list[AlarmEvent] = []
         t0 = float(t[0])
-        nbad = int((~good).sum())
+        if nbad is None:
+            nbad = int((~good).sum())
+        if nbad == 0 and any_good and self._quiet(_AXIAL_FAULTS):
+            # nothing stands: the clears below are no-ops, and after the flat-line check
+            # (which sets its alarm as its reasons say) so is the one of no_good
+            return self._flatline(AXIAL, t0, float(t[-1]), raw, True)
         t_bad = t0
         if nbad:
             st.last_problem = (f"{nbad} samples NaN/inf or beyond "
@@ -1207,7 +1472,8 @@ class SealMonitor:
         ev += self._fault(AlarmKind.SENSOR_FAULT, DANGER, AXIAL, "missing", False, t0, "")
         ev += self._fault(AlarmKind.SENSOR_FAULT, DANGER, AXIAL, "stale", False, t0,
                           "axial data back")
-        ev += self._flatline(AXIAL, t0, float(t[-1]), raw[np.isfinite(raw)])
+        # a good sample is a finite raw one (k * x + offset finite needs x finite)
+        ev += self._flatline(AXIAL, t0, float(t[-1]), raw if nbad == 0 else raw[np.isfinite(raw)])
         ev += self._fault(AlarmKind.SENSOR_FAULT, DANGER, AXIAL, "no_good", not any_good, t0,
                           "axial: no usable sample in a block" if not any_good else "axial OK")
         return ev

@@ -30,9 +30,20 @@ def _f(x: float) -> float:
 
 
 def _nanmax(x: np.ndarray, default: float = 0.0) -> float:
+    """The largest finite value of x (default if none)."""
     x = np.asarray(x, np.float64)
+    if x.size:
+        # NaN is skipped by fmax; a finite result means no +inf either, and -inf never
+        # beats a finite value: then it is the largest finite one
+        m = float(_FMAX(x))
+        if math.isfinite(m):
+            return m
     x = x[np.isfinite(x)]
     return float(x.max()) if x.size else default
+
+
+_FMAX = np.fmax.reduce
+_ANY = np.logical_or.reduce  # what ndarray.any() reduces with
 
 
 def gap_prediction(mon: SealMonitor, out: MonitorOutput) -> dict[str, Any]:
@@ -43,13 +54,15 @@ def gap_prediction(mon: SealMonitor, out: MonitorOutput) -> dict[str, Any]:
     if res is not None and res.face_contact.size:
         face = res.face_contact
         nface = face.size
+        # any() and mean() of the flags: the count (a mean of 0/1 is the count over n)
+        ncontact = int(np.count_nonzero(face))
         cf = res.contact_force_n
-        iface = res.interface_contact.any(axis=0)
+        # any(axis=0), over the rows of the transposed copy (much faster for n x few)
+        iface = _ANY(np.ascontiguousarray(res.interface_contact.T), axis=1)
         ring_z = res.ring_z_m[-1] if res.ring_z_m.shape[0] else np.zeros(model.n_rings)
         sep = _nanmax(res.stator_separation_m)
     else:
-        face = np.zeros(0, bool)
-        nface = 0
+        nface = ncontact = 0
         cf = np.zeros(0)
         iface = np.zeros(len(model.interface_names), bool)
         ring_z = np.full(model.n_rings, np.nan)
@@ -69,8 +82,8 @@ def gap_prediction(mon: SealMonitor, out: MonitorOutput) -> dict[str, Any]:
         "rotor_ring_liftoff_m": np.asarray(lift, np.float64),
         "rotor_ring_liftoff_max_m": _nanmax(lift),
         "stator_ring_separation_max_m": sep,
-        "face_contact": bool(face.any()) if nface else False,
-        "face_contact_fraction": float(face.mean()) if nface else 0.0,
+        "face_contact": ncontact > 0 if nface else False,
+        "face_contact_fraction": ncontact / nface if nface else 0.0,
         "contact_force_max_n": _nanmax(cf),
         "interface_names": list(model.interface_names),
         "interface_contact": [bool(b) for b in iface],
