@@ -439,6 +439,9 @@ class _AngleBuffer:
         return np.interp(t, tt, vv)
 
 
+MIN_CHUNK = 32  # [samples] smallest chunk under a time budget
+
+
 @dataclass(slots=True)
 class _Queued:
     """One axial input block on its way through the monitor."""
@@ -523,6 +526,7 @@ class SealMonitor:
         self.measurement_processed_s = 0.0
         self.last_latency_s = 0.0
         self.max_latency_s = 0.0  # since the last diagnostics(reset_window=True)
+        self._proc_rate = 0.0  # [samples/s] of wall time, measured (chunk sizing)
         self.notes: deque[str] = deque(maxlen=20)
         self.closing_force_n = self.twin.cc.closing_force_n
         # the gap of the last _advance result in one piece, with its min and max
@@ -847,8 +851,15 @@ class SealMonitor:
                 t = t0 + np.arange(n) / fs
             self._angle.add(t[keep], v[keep], 1.0 / fs)
         # bounded history: what alignment needs plus angle_keep_s (an axial stream lagging
-        # more than that is reported as channels drifting apart)
-        self._angle.prune(self._angle.end_s - max(cfg.angle_keep_s, 2 * cfg.channel_skew_s))
+        # more than that is reported as channels drifting apart), but never what queued axial
+        # blocks still need (a processing backlog is not a drift), up to max_latency_s more
+        keep_s = max(cfg.angle_keep_s, 2 * cfg.channel_skew_s)
+        cut = self._angle.end_s - keep_s
+        pending = self._oldest_pending_axial_s()
+        if pending - cfg.channel_skew_s < cut:
+            cut = max(pending - cfg.channel_skew_s,
+                      self._angle.end_s - keep_s - 2.0 * cfg.max_latency_s)
+        self._angle.prune(cut)
         # an angle stream without any axial one: the seal is not watched
         ax = self.stats[AXIAL]
         if ax.samples_received == 0 and st.last_stamp_s - st.first_stamp_s > cfg.stale_s:
@@ -915,20 +926,33 @@ class SealMonitor:
             return []
         outs: list[MonitorOutput] = []
         start = time.perf_counter()
+        chunk_max = max(int(self.config.chunk_samples), 1)
         while self._queue:
             q = self._queue[0]
             if q.reject or q.shed:
                 self._queue.popleft()
                 outs.append(self._finish_rejected(q))
                 continue
-            i1 = min(q.pos + max(int(self.config.chunk_samples), 1), q.n)
+            chunk = chunk_max
+            if max_wall_s is not None and self._proc_rate > 0:
+                # with a budget: chunks the measured processing rate fits into what is left
+                # of it (at least MIN_CHUNK), so one chunk never holds the caller for long
+                left = max_wall_s - (time.perf_counter() - start)
+                chunk = int(min(chunk_max, max(MIN_CHUNK, self._proc_rate * max(left, 0.0))))
+            i1 = min(q.pos + chunk, q.n)
             if not force and not self._covered(q.t0 + (i1 - 1) / q.fs):
                 break
+            c0 = time.perf_counter()
             try:
                 self._process_chunk(q, q.pos, i1)
             except Exception as exc:  # noqa: BLE001 - last line of defence
                 self._internal_error("process", exc)
                 self._give_up_chunk(q, q.pos, i1, f"internal error: {exc!r}")
+            dt_chunk = time.perf_counter() - c0
+            if dt_chunk > 0:
+                rate = (i1 - q.pos) / dt_chunk  # samples per wall second, smoothed
+                self._proc_rate = rate if self._proc_rate <= 0 else (
+                    0.7 * self._proc_rate + 0.3 * rate)
             q.pos = i1
             if q.pos >= q.n:
                 self._queue.popleft()
@@ -963,6 +987,13 @@ class SealMonitor:
             st.last_problem = f"load shed: {shed} samples dropped (processing fell behind)"
             self.notes.append(st.last_problem)
         return shed
+
+    def _oldest_pending_axial_s(self) -> float:
+        """Stamp [s] of the first axial sample queued and not processed yet (inf: none)."""
+        for q in self._queue:
+            if not (q.reject or q.shed) and math.isfinite(q.t0) and q.fs > 0:
+                return q.t0 + q.pos / q.fs
+        return math.inf
 
     def _covered(self, t_end: float) -> bool:
         cfg = self.config
@@ -1211,9 +1242,14 @@ class SealMonitor:
             if self.angle_active:
                 angle_used = True
                 if not self._angle.covers(float(tt[0]), float(tt[-1])):
-                    skew = float(tt[-1]) - self._angle.end_s
-                    why = (f"angle does not cover the axial samples (angle ends "
-                           f"{skew:+.3f} s from axial): channels drift apart")
+                    if self._angle.seen and self._angle.start_s > float(tt[0]):
+                        where = (f"angle history starts {self._angle.start_s - float(tt[0]):.3f}"
+                                 " s after the first of these axial samples")
+                    else:
+                        where = (f"angle ends {float(tt[-1]) - self._angle.end_s:.3f} s before"
+                                 " the last of these axial samples")
+                    why = (f"angle does not cover the axial samples ({where}): channels "
+                           "drift apart")
                     self.stats[ANGLE].last_problem = why
                     events += self._fault(AlarmKind.SENSOR_FAULT, ALERT, ANGLE, "skew", True,
                                           float(tt[0]), f"angle: {why}")

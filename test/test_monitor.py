@@ -289,6 +289,56 @@ def test_channels_drifting_apart_raise_sensor_fault_on_angle(n370):
     accounted(m)
 
 
+def test_processing_backlog_longer_than_the_angle_history_is_no_drift(n370):
+    """Both channels arrive together but processing lags 3 s behind (longer than
+    angle_keep_s, shorter than shedding would act on): the angle kept covers the queued axial
+    blocks, so no SENSOR_FAULT on the angle and the same gap as without the backlog."""
+    n = 3 * int(FS) + 4000
+    lagged = mon(n370, angle_keep_s=2.0, max_latency_s=1e6)
+    for i in range(0, n, 1000):
+        lagged.push_angle(*blk(i, 1000, a_at), defer=True)
+        lagged.push_axial(*blk(i, 1000), defer=True)
+    outs = lagged.flush()
+    ev = events(outs, lagged)
+    assert not [e for e in ev if e[0].startswith("SENSOR_FAULT")], ev
+    ref = run(mon(n370), n, 1000)
+    np.testing.assert_array_equal(np.concatenate([o.gap_m for o in outs]),
+                                  np.concatenate([o.gap_m for o in ref]))
+    accounted(lagged)
+
+
+def test_time_budget_shrinks_chunks_to_the_measured_rate_with_the_same_result(n370,
+                                                                              monkeypatch):
+    """Under a time budget far below what a 512-sample chunk of the impact case costs, the
+    monitor sizes its chunks from the measured processing rate (so one call is not held by a
+    long chunk); the result is the one processed without a budget."""
+    import seal_monitor.monitor as M
+
+    def z_imp(k):
+        return 150e-6 * np.sin(2 * np.pi * 800.0 * k / FS)
+
+    sizes = []
+    orig = M.SealMonitor._process_chunk
+
+    def spy(self, q, i0, i1):
+        sizes.append(i1 - i0)
+        return orig(self, q, i0, i1)
+
+    n = 4000
+    ref = mon(n370, use_angle=False, chunk_samples=512)
+    want = ref.push_axial(*blk(0, n, z_imp))
+    monkeypatch.setattr(M.SealMonitor, "_process_chunk", spy)
+    m = mon(n370, use_angle=False, chunk_samples=512)
+    m.push_axial(*blk(0, n, z_imp), defer=True)
+    outs = []
+    while not outs:
+        outs = m.process(max_wall_s=0.002)
+    assert sum(sizes) == n and sizes[0] == 512
+    assert max(sizes[1:]) <= 256 and min(sizes[:-1]) >= M.MIN_CHUNK  # (last: the rest)
+    np.testing.assert_array_equal(outs[0].gap_m, want[0].gap_m)
+    accounted(m)
+
+
 def test_stale_probe_faults_then_recovers_with_reinit(n370):
     """Staleness on the caller's clock (node or sim time), stamped in measurement time."""
     m = mon(n370, use_angle=False, stale_s=0.5)

@@ -58,7 +58,8 @@ NODE_NAME = "seal_monitor"
 WORK_BUDGET_S = 0.05  # [s] wall time of processing per executor callback
 WORK_PERIOD_S = 0.02  # [s] steady clock: the backlog timer
 TICK_PERIOD_S = 0.1  # [s] node clock: staleness, shelving expiry, blocks waiting for angle
-CHUNK_SAMPLES = 512  # processing granularity: one chunk is the longest the executor waits
+CHUNK_SAMPLES = 512  # largest processing chunk; under WORK_BUDGET_S the monitor sizes chunks
+#: from its measured processing rate (at least monitor.MIN_CHUNK), so one chunk fits the budget
 EXIT_BAD_CONFIG = 2
 #: Environment variable (tests only): comma-separated measurement times [s] at which the
 #: twin's state is made non-finite, to exercise MODEL_FAULT handling in a live node.
