@@ -263,7 +263,8 @@ def test_scenario_metadata_in_metadata_yaml_and_inside_the_storage_file(tmp_path
             assert (
                 len(concat(list(src.messages(topics=["rotor/axial_displacement"])))) == sc.n_samples
             )
-    assert read_scenario(REAL_BAGS / "mcap-talker") is None
+    if REAL_BAGS.is_dir():  # a bag not made by simulate has no scenario
+        assert read_scenario(REAL_BAGS / "mcap-talker") is None
 
 
 def test_recorded_qos(tmp_path):
