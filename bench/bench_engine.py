@@ -20,7 +20,7 @@ PRESETS = ["n370", "n370_two_mass", "nc63", "type28sc_stage2", "contact_compress
 
 def cases(quick: bool) -> list[tuple[str, str, float, float, bool, float, dict]]:
     """(preset, label, f, amp, use_angle, duration, twin options)."""
-    hd = 0.5 if quick else 2.0
+    hd = 1.0 if quick else 10.0  # healthy: long enough that the best of the runs is stable
     fd = 0.1 if quick else 0.5
     out = []
     for p in PRESETS:
@@ -37,7 +37,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="shorter runs")
     ap.add_argument("--baseline", metavar="COMMIT", help="also time the engine at COMMIT")
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=5)
     args = ap.parse_args(argv)
     base = None
     if args.baseline:
