@@ -309,6 +309,58 @@ ENVELOPE_MAX_BINS = 1 << 15
 BLOCK_TABLE_MAX_ROWS = 1 << 16
 
 
+@dataclass
+class _BinPlan:
+    """The time bins of one block's samples (see :func:`_bin_plan`)."""
+
+    bin_s: float
+    size: int
+    starts: np.ndarray  # index of the first sample of each run of samples in one bin
+    keys: list[int]  # the bin of each run
+    counts: list[int]  # samples in each run
+
+
+def _run_starts(b: np.ndarray) -> np.ndarray:
+    """Where each run of equal values of ``b`` starts (the first at 0)."""
+    return np.concatenate((_ZERO_START, np.flatnonzero(b[1:] != b[:-1]) + 1))
+
+
+def _run_counts(starts: np.ndarray, size: int) -> list[int]:
+    """Lengths of the runs starting at ``starts`` in ``size`` samples."""
+    s = starts.tolist()
+    s.append(size)
+    return [s[k + 1] - s[k] for k in range(len(s) - 1)]
+
+
+def _bin_plan(t_rel: np.ndarray, bin_s: float) -> _BinPlan:
+    """The bins of finite, nondecreasing times ``t_rel`` as :meth:`_EnvelopeAcc.add` cuts
+    them (``floor(t / bin_s)``)."""
+    n = int(t_rel.size)
+    q = t_rel / bin_s
+    b0 = math.floor(q[0])
+    b1 = math.floor(q[-1])
+    if b1 == b0:
+        return _BinPlan(bin_s, n, _ZERO_START, [b0], [n])
+    if not 0 < b1 - b0 <= 64:  # (not nondecreasing, or many bins: the general way)
+        b = np.floor(q).astype(np.int64)
+        starts = _run_starts(b)
+        return _BinPlan(bin_s, n, starts, b[starts].tolist(), _run_counts(starts, n))
+    # q is nondecreasing: floor(q) >= k from the first q >= k on (k an integer)
+    bounds = [0, *np.searchsorted(q, np.arange(b0 + 1, b1 + 1, dtype=np.float64)).tolist(), n]
+    starts, keys, counts = [], [], []
+    for j in range(len(bounds) - 1):
+        c = bounds[j + 1] - bounds[j]
+        if c:  # bins without a sample have no run
+            starts.append(bounds[j])
+            keys.append(b0 + j)
+            counts.append(c)
+    return _BinPlan(bin_s, n, np.array(starts, dtype=np.intp), keys, counts)
+
+
+_ZERO_START = np.zeros(1, dtype=np.intp)
+_ZERO_START.flags.writeable = False
+
+
 class _EnvelopeAcc:
     """Min/max/sum/count per time bin; neighbouring bins merge when there are too many."""
 
@@ -321,33 +373,57 @@ class _EnvelopeAcc:
         self.vsum = array("d")
         self.n = array("q")
 
-    def add(self, t_rel: np.ndarray, v: np.ndarray) -> None:
-        """Samples ``v`` at times ``t_rel`` [s since start], in time order (NaN ignored)."""
+    def add(self, t_rel: np.ndarray, v: np.ndarray, plan: _BinPlan | None = None) -> None:
+        """Samples ``v`` at times ``t_rel`` [s since start], in time order (NaN ignored).
+
+        ``plan``: the bins of ``t_rel`` (:func:`_bin_plan`, all times finite), shared by the
+        envelopes of one block; used when it has this envelope's bin width and ``v`` is all
+        finite (the same bins, sums and counts as without it)."""
+        if (plan is not None and plan.bin_s == self.bin_s and v.size == plan.size
+                and v.flags.c_contiguous):
+            starts = plan.starts
+            mins = np.minimum.reduceat(v, starts).tolist()
+            maxs = np.maximum.reduceat(v, starts).tolist()
+            # NaN propagates through minimum/maximum and an infinity is a min or max: finite
+            # extremes mean every sample is finite (an overflow only takes the general path)
+            if math.isfinite(sum(mins) + sum(maxs)):
+                self._append(plan.keys, mins, maxs, np.add.reduceat(v, starts).tolist(),
+                             plan.counts)
+                return
         ok = np.isfinite(v) & np.isfinite(t_rel)
         if not ok.any():
             return
         t = t_rel[ok]
         x = v[ok]
         b = np.floor(t / self.bin_s).astype(np.int64)
-        starts = np.flatnonzero(np.r_[True, b[1:] != b[:-1]])
-        mins = np.minimum.reduceat(x, starts)
-        maxs = np.maximum.reduceat(x, starts)
-        sums = np.add.reduceat(x, starts)
-        counts = np.diff(np.r_[starts, x.size])
-        for k, i in enumerate(starts):
-            bi = int(b[i])
-            if self.idx and self.idx[-1] == bi:
-                self.vmin[-1] = min(self.vmin[-1], float(mins[k]))
-                self.vmax[-1] = max(self.vmax[-1], float(maxs[k]))
-                self.vsum[-1] += float(sums[k])
-                self.n[-1] += int(counts[k])
-            else:
-                self.idx.append(bi)
-                self.vmin.append(float(mins[k]))
-                self.vmax.append(float(maxs[k]))
-                self.vsum.append(float(sums[k]))
-                self.n.append(int(counts[k]))
-        if len(self.idx) > self.max_bins:
+        starts = _run_starts(b)
+        self._append(b[starts].tolist(), np.minimum.reduceat(x, starts).tolist(),
+                     np.maximum.reduceat(x, starts).tolist(),
+                     np.add.reduceat(x, starts).tolist(), _run_counts(starts, x.size))
+
+    def _append(self, keys: list[int], mins: list[float], maxs: list[float],
+                sums: list[float], counts: list[int]) -> None:
+        """Runs of samples in consecutive bins ``keys``: only the first can continue the last
+        bin held (neighbouring runs are in different bins)."""
+        idx = self.idx
+        vmin, vmax, vsum, cnt = self.vmin, self.vmax, self.vsum, self.n
+        first = 0
+        if idx and idx[-1] == keys[0]:
+            # min(held, new) / max(held, new): the new value only when strictly beyond
+            if mins[0] < vmin[-1]:
+                vmin[-1] = mins[0]
+            if maxs[0] > vmax[-1]:
+                vmax[-1] = maxs[0]
+            vsum[-1] += sums[0]
+            cnt[-1] += counts[0]
+            first = 1
+        for k in range(first, len(keys)):
+            idx.append(keys[k])
+            vmin.append(mins[k])
+            vmax.append(maxs[k])
+            vsum.append(sums[k])
+            cnt.append(counts[k])
+        if len(idx) > self.max_bins:
             self._coarsen()
 
     def _coarsen(self) -> None:
@@ -390,8 +466,13 @@ class _BlockTable:
         self.rows = 0
 
     def add(self, **row: float) -> None:
-        for f in self.FIELDS:
-            self.cols[f].append(float(row[f]))
+        self.add_row(*(row[f] for f in self.FIELDS))
+
+    def add_row(self, *values: float) -> None:
+        """One row, the values in the order of :attr:`FIELDS`."""
+        cols = self.cols
+        for f, v in zip(self.FIELDS, values, strict=True):
+            cols[f].append(float(v))
         self.rows += 1
         if self.rows > self.max_rows:
             self._merge_pairs()
@@ -431,11 +512,19 @@ class _Welch:
 
     def __init__(self, nperseg: int = 4096) -> None:
         self.nperseg = int(nperseg)
-        self.buf = np.zeros(0)
+        # the samples not yet in a complete segment: the first _fill of _store
+        self._store = np.zeros(0)
+        self._fill = 0
         self.acc: np.ndarray | None = None
         self.segments = 0
         self.fs: float | None = None
         self.skipped = 0
+        self._win: np.ndarray | None = None
+
+    @property
+    def buf(self) -> np.ndarray:
+        """The samples waiting for the next segment."""
+        return self._store[: self._fill]
 
     def add(self, x: np.ndarray, fs: float) -> None:
         if self.fs is None:
@@ -443,15 +532,35 @@ class _Welch:
         elif abs(fs - self.fs) > 1e-6 * self.fs:
             self.skipped += x.size  # another rate: not mixed into one spectrum
             return
-        x = x[np.isfinite(x)]
-        self.buf = np.concatenate([self.buf, x])
+        fin = np.isfinite(x)
+        if not fin.all():
+            x = x[fin]
+        end = self._fill + x.size
+        if end > self._store.size:
+            store = np.empty(max(end, self.nperseg + max(x.size, self.nperseg // 2)))
+            store[: self._fill] = self._store[: self._fill]
+            self._store = store
+        self._store[self._fill:end] = x
+        self._fill = end
+        if end < self.nperseg:
+            return
         step = self.nperseg // 2
-        while self.buf.size >= self.nperseg:
-            self._segment(self.buf[: self.nperseg])
-            self.buf = self.buf[step:]
+        pos = 0
+        while end - pos >= self.nperseg:
+            self._segment(self._store[pos:pos + self.nperseg])
+            pos += step
+        self._store[: end - pos] = self._store[pos:end]  # numpy copies overlapping ranges safely
+        self._fill = end - pos
+
+    def _window(self, n: int) -> np.ndarray:
+        win = self._win
+        if win is None or win.size != n:
+            win = np.hanning(n + 1)[:-1] if n > 1 else np.ones(1)
+            self._win = win
+        return win
 
     def _segment(self, seg: np.ndarray) -> None:
-        win = np.hanning(seg.size + 1)[:-1] if seg.size > 1 else np.ones(1)
+        win = self._window(seg.size)
         spec = np.abs(np.fft.rfft((seg - seg.mean()) * win)) ** 2
         if self.acc is None or self.acc.size != spec.size:
             self.acc = spec
@@ -487,8 +596,6 @@ def _peaks(freqs: np.ndarray, psd: np.ndarray, df: float, shaft_hz: float,
     probe noise has no lines), above 1e-6 of the strongest line (not a leakage skirt), and
     out of its surroundings by half its height (prominence).
     """
-    from scipy.signal import find_peaks  # noqa: PLC0415 - scipy is heavy; only when needed
-
     if psd.size < 8:
         return []
     p = psd.copy()
@@ -497,8 +604,8 @@ def _peaks(freqs: np.ndarray, psd: np.ndarray, df: float, shaft_hz: float,
     if not top > 0.0:
         return []
     floor = float(np.median(p[1:]))
-    idx, props = find_peaks(p, height=max(10.0 * floor, 1e-6 * top), prominence=0.0)
-    keep = [i for i, prom in zip(idx, props["prominences"], strict=True) if prom >= 0.5 * p[i]]
+    idx, proms = _find_peaks(p, max(10.0 * floor, 1e-6 * top))
+    keep = [i for i, prom in zip(idx, proms, strict=True) if prom >= 0.5 * p[i]]
     out: list[Peak] = []
     for i in sorted(keep, key=lambda i: -p[i])[:n_max]:
         f = float(freqs[i])
@@ -517,6 +624,43 @@ def _peaks(freqs: np.ndarray, psd: np.ndarray, df: float, shaft_hz: float,
                 name += f" ({k}x shaft, {shaft_hz * 60:.0f} rpm)"
         out.append(Peak(f, float(psd[i]), amp, name))
     return out
+
+
+def _find_peaks(x: np.ndarray, height: float) -> tuple[list[int], list[float]]:
+    """``scipy.signal.find_peaks(x, height=height, prominence=0.0)``: the peaks (local maxima,
+    the middle of a plateau, at least ``height``) and their prominences, computed as scipy
+    computes them (importing scipy.signal would take about a second).
+
+    A local maximum: samples of one value with a smaller sample on either side. Prominence:
+    the peak's height above the higher of its two bases, each the lowest sample between the
+    peak and the nearest sample that is higher (or not comparable: NaN), or the end."""
+    v = x.tolist()
+    peaks = []
+    i, i_max = 1, len(v) - 1
+    while i < i_max:
+        if v[i - 1] < v[i]:
+            ahead = i + 1
+            while ahead < i_max and v[ahead] == v[i]:
+                ahead += 1
+            if v[ahead] < v[i]:
+                peaks.append((i + ahead - 1) // 2)
+                i = ahead
+        i += 1
+    idx: list[int] = []
+    proms: list[float] = []
+    for k in peaks:
+        xp = v[k]
+        if not height <= xp:
+            continue
+        stop = np.flatnonzero(~(x[:k] <= xp))  # where the walk to the left ends
+        left_min = float(x[(int(stop[-1]) + 1 if stop.size else 0):k + 1].min())
+        stop = np.flatnonzero(~(x[k + 1:] <= xp))
+        right_min = float(x[k:(k + 1 + int(stop[0]) if stop.size else x.size)].min())
+        prom = xp - max(left_min, right_min)
+        if 0.0 <= prom:
+            idx.append(k)
+            proms.append(prom)
+    return idx, proms
 
 
 class _ZoomAcc:
@@ -716,9 +860,9 @@ def analyze_bag(
 
         def write_state(log_ns: int) -> None:
             nonlocal state_version
-            st = mon.alarms.standing()
-            if st.version == state_version:
+            if mon.alarms.version == state_version:  # unchanged: no snapshot needed
                 return
+            st = mon.alarms.standing()
             state_version = st.version
             if writer is not None:
                 writer.write(state_topic, outputs.alarm_state(st), msgtype=ALARM_STATE,
@@ -950,6 +1094,12 @@ class _State:
         self.open: dict[str, AlarmEpisode] = {}
         self.pending_inputs: deque[tuple[float, np.ndarray]] = deque()
         self._last_vals: tuple[np.ndarray, dict[AlarmKind, np.ndarray]] | None = None
+        # what the last block's monitored values are computed from, until they are needed
+        self._vals_from: tuple[Any, ...] | None = None
+        self._ramp_key: tuple[int, float] = (-1, math.nan)
+        self._ramp = np.zeros(0)
+        self._nan_key = -1
+        self._nan = np.zeros(0)
 
     def input(self, t0: float, x: np.ndarray, fs: float, ch: str, cfg: MonitorConfig) -> None:
         c = cfg.axial if ch == "axial" else cfg.angle
@@ -959,15 +1109,32 @@ class _State:
         if x.size and math.isfinite(fs) and fs > 0:
             self.welch[ch].add(z, fs)
 
+    def _times(self, n: int, fs: float) -> np.ndarray:
+        """``np.arange(n) / fs`` (the same for every block of one size and rate)."""
+        if self._ramp_key != (n, fs):
+            self._ramp = np.arange(n) / fs
+            self._ramp.flags.writeable = False
+            self._ramp_key = (n, fs)
+        return self._ramp
+
+    def _nans(self, n: int) -> np.ndarray:
+        """``np.full(n, nan)``, shared (read-only)."""
+        if self._nan_key != n:
+            self._nan = np.full(n, math.nan)
+            self._nan.flags.writeable = False
+            self._nan_key = n
+        return self._nan
+
     def output(self, mon: SealMonitor, o: MonitorOutput, origin: float, cfg: MonitorConfig,
                sep_name: str) -> None:
         self.blocks += 1
-        n = o.gap_m.size
+        gap = o.gap_m
+        n = gap.size
         if n == 0:
             return
         fs = o.sample_rate_hz if math.isfinite(o.sample_rate_hz) and o.sample_rate_hz > 0 else 1.0
-        t = (o.stamp_s - origin) + np.arange(n) / fs
-        gap = o.gap_m
+        t_first = o.stamp_s - origin
+        t = t_first + self._times(n, fs)
         res = o.result
         if sep_name == "stator ring separation" and res is not None:
             sep = np.full(n, math.nan)
@@ -978,33 +1145,67 @@ class _State:
         elif sep_name:
             sep = o.liftoff_m
         else:
-            sep = np.full(n, math.nan)
-        finite = np.isfinite(gap)
-        if finite.any():
-            g = gap[finite]
-            i = int(np.argmin(np.where(finite, gap, np.inf)))
-            new_min = float(gap[i]) < self.gap_min
+            sep = self._nans(n)
+        # the finite gap values: their min, max, sum (as gap[np.isfinite(gap)] gives them)
+        lo = float(gap.min())
+        hi = float(gap.max())
+        if (math.isfinite(lo) and math.isfinite(hi) and gap.flags.c_contiguous
+                and gap.dtype == np.float64):
+            # NaN propagates and an infinity is the min or max: every value is finite
+            g_sum = float(gap.sum())
+            g_n = n
+            g_mean = g_sum / n  # as g.mean(): the sum over the count
+            new_min = lo < self.gap_min
             if new_min:
+                i = int(np.argmin(gap))
                 self.gap_min = float(gap[i])
                 self.gap_min_t = float(t[i])
-            self.gap_max = max(self.gap_max, float(g.max()))
-            self.gap_sum += float(g.sum())
-            self.gap_n += int(g.size)
+            self.gap_max = max(self.gap_max, hi)
+            self.gap_sum += g_sum
+            self.gap_n += g_n
         else:
-            new_min = False
-        sf = sep[np.isfinite(sep)]
-        if sf.size:
-            self.sep_max = max(self.sep_max, float(sf.max()))
+            finite = np.isfinite(gap)
+            if finite.any():
+                g = gap[finite]
+                i = int(np.argmin(np.where(finite, gap, np.inf)))
+                new_min = float(gap[i]) < self.gap_min
+                if new_min:
+                    self.gap_min = float(gap[i])
+                    self.gap_min_t = float(t[i])
+                lo = float(g.min())
+                hi = float(g.max())
+                g_mean = float(g.mean())
+                self.gap_max = max(self.gap_max, hi)
+                self.gap_sum += float(g.sum())
+                self.gap_n += int(g.size)
+            else:
+                new_min = False
+                lo = hi = g_mean = math.nan
+        if sep is self._nan:
+            sep_hi = math.nan  # no separation in this model
+        else:
+            # the largest finite value (with the min and max finite, every value is)
+            sep_hi = float(sep.max()) if sep.size else math.nan
+            if not (math.isfinite(sep_hi) and math.isfinite(float(sep.min()))
+                    and sep.flags.c_contiguous):
+                sf = sep[np.isfinite(sep)]
+                sep_hi = float(sf.max()) if sf.size else math.nan
+            if math.isfinite(sep_hi):
+                self.sep_max = max(self.sep_max, sep_hi)
         raw = self._input_for(o.stamp_s, n)
-        self.env_gap.add(t, gap)
-        self.env_sep.add(t, sep)
-        self.env_z0.add(t, raw)
-        contact = (float(np.mean(res.face_contact))
-                   if res is not None and res.face_contact.size else 0.0)
-        self.table.add(t_s=float(t[0]), samples=n, rejected=o.samples_rejected,
-                       gap_min_m=o.gap_min_m, gap_max_m=o.gap_max_m, gap_mean_m=o.gap_mean_m,
-                       separation_max_m=float(sf.max()) if sf.size else math.nan,
-                       contact_fraction=contact)
+        plan = _bin_plan(t, self.env_gap.bin_s) if math.isfinite(t_first) else None
+        self.env_gap.add(t, gap, plan)
+        if sep is not self._nan:
+            self.env_sep.add(t, sep, plan)
+        self.env_z0.add(t, raw, plan)
+        if res is not None and res.face_contact.size:
+            face = res.face_contact
+            # the mean of the flags: the count over the number (exact in float64)
+            contact = (np.count_nonzero(face) / face.size if face.dtype == np.bool_
+                       else float(np.mean(face)))
+        else:
+            contact = 0.0
+        self.table.add_row(float(t[0]), n, o.samples_rejected, lo, hi, g_mean, sep_hi, contact)
         self._track_extremes(mon, o, t, gap)
         block = (t, gap, raw, sep)
         self.zoom_alarm.add(block)
@@ -1015,31 +1216,45 @@ class _State:
     def _track_extremes(self, mon: SealMonitor, o: MonitorOutput, t: np.ndarray,
                         gap: np.ndarray) -> None:
         """Monitored values of this block (the same :func:`monitored_values` call the monitor
-        makes), to follow the extreme of each open alarm episode between its events."""
+        makes), to follow the extreme of each open alarm episode between its events. They
+        are computed only when needed: with an alarm episode open, or for an alarm raised
+        before the next block (:meth:`_values`)."""
         res = o.result
         self._last_vals = None
+        self._vals_from = None
         if res is None or res.gap_m.size == 0:
             return
-        k = res.gap_m.size
-        tt = t[-k:]
-        bad = ~np.isfinite(gap[-k:])
-        spec = mon.spec
+        self._vals_from = (mon.spec.model_type, mon.equilibrium_gap_m, mon.closing_force_n,
+                           res, t, gap)
+        if self.open:
+            vals = self._values()
+            assert vals is not None
+            for ep in self.open.values():
+                self._extend(mon, ep, vals[0], vals[1], -math.inf)
 
-        def masked(x: np.ndarray) -> np.ndarray:
-            return np.where(bad, np.nan, x)
+    def _values(self) -> tuple[np.ndarray, dict[AlarmKind, np.ndarray]] | None:
+        """The last block's (times, monitored values), ``None`` when it had no result."""
+        if self._vals_from is not None:
+            model_type, heq, fc, res, t, gap = self._vals_from
+            self._vals_from = None
+            k = res.gap_m.size
+            tt = t[-k:]
+            bad = ~np.isfinite(gap[-k:])
 
-        vals = monitored_values(
-            gap_min_m=masked(res.gap_m), gap_equilibrium_m=mon.equilibrium_gap_m,
-            gap_axial_m=masked(res.gap_axial_m), contact_force_n=masked(res.contact_force_n),
-            closing_force_n=mon.closing_force_n,
-            rotor_ring_liftoff_m=masked(res.rotor_ring_liftoff_m)
-            if spec.model_type == "three_mass" else None,
-            stator_separation_m=masked(res.stator_separation_m)
-            if spec.model_type == "contact_single" else None,
-        )
-        self._last_vals = (tt, vals)
-        for ep in self.open.values():
-            self._extend(mon, ep, tt, vals, -math.inf)
+            def masked(x: np.ndarray) -> np.ndarray:
+                return np.where(bad, np.nan, x)
+
+            vals = monitored_values(
+                gap_min_m=masked(res.gap_m), gap_equilibrium_m=heq,
+                gap_axial_m=masked(res.gap_axial_m), contact_force_n=masked(res.contact_force_n),
+                closing_force_n=fc,
+                rotor_ring_liftoff_m=masked(res.rotor_ring_liftoff_m)
+                if model_type == "three_mass" else None,
+                stator_separation_m=masked(res.stator_separation_m)
+                if model_type == "contact_single" else None,
+            )
+            self._last_vals = (tt, vals)
+        return self._last_vals
 
     def _extend(self, mon: SealMonitor, ep: AlarmEpisode, tt: np.ndarray,
                 vals: dict[AlarmKind, np.ndarray], after_s: float) -> None:
@@ -1078,8 +1293,9 @@ class _State:
                 text=ev.text, latched=ev.latched, first_out=ev.first_out)
             self.episodes.append(ep)
             self.open[ev.alarm_id] = ep
-            if self._last_vals is not None:
-                self._extend(mon, ep, self._last_vals[0], self._last_vals[1], ev.t_s - origin)
+            last = self._values()
+            if last is not None:
+                self._extend(mon, ep, last[0], last[1], ev.t_s - origin)
             if self.zoom_alarm.captured is None:
                 self.zoom_alarm.trigger(ev.onset_s - origin if math.isfinite(ev.onset_s)
                                         else ev.t_s - origin,
