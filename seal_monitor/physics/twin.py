@@ -161,7 +161,8 @@ class StreamingTwin:
     operation: see :mod:`.linear`; ``linear_fast_path=False`` turns it off) and otherwise
     through the compiled Rosenbrock integrator (``method``: "ros4", "rodas3" or "rodas4")
     with event location. ``fast_path_tol_m`` is the gap error the fast path may accumulate
-    against the nonlinear model before it hands over (default 2.5 x gap_tol_m);
+    against the nonlinear model before it hands over (default 10 x gap_tol_m = 1 nm; with
+    50 nm rms of probe noise a budget of 0.25 nm made it hand over ~200 times a second);
     ``fast_path_check_s`` [s] how often the fast path evaluates its linearisation's residual
     (every round(fast_path_check_s / dt) samples, 1 to 16; 0: every sample). ``ctl``
     (for experiments): step-size control [predictive controller on (1) / off (0), restart
@@ -188,7 +189,7 @@ class StreamingTwin:
         self._ctl = np.array([1.0, 0.0, 1.0]) if ctl is None else np.asarray(ctl, float)
         self._tf, ns = pack_tableau(method, self._ctl)
         self.linear_fast_path = linear_fast_path
-        self.fast_path_tol_m = 2.5 * gap_tol_m if fast_path_tol_m is None else fast_path_tol_m
+        self.fast_path_tol_m = 10.0 * gap_tol_m if fast_path_tol_m is None else fast_path_tol_m
         if not (np.isfinite(fast_path_check_s) and fast_path_check_s >= 0):
             raise ValueError(f"fast_path_check_s must be finite and >= 0, got {fast_path_check_s}")
         self.fast_path_check_s = float(fast_path_check_s)
