@@ -306,3 +306,20 @@ def test_non_finite_samples_are_refused_before_anything_advances(bad, where):
         after = tw.state()
         for key in before:
             np.testing.assert_array_equal(after[key], before[key])
+
+
+def test_probe_noise_keeps_healthy_operation_on_the_fast_path():
+    """Healthy vibration with 50 nm rms of white probe noise on the axial channel (what a
+    displacement probe gives): the fast path stays on (no hand-over) within its budget of the
+    nonlinear engine; with session 1's 0.25 nm budget it handed over again and again."""
+    t, z = _sine(60.0, 5e-6, 0.1)
+    z = z + 50e-9 * np.random.default_rng(5).standard_normal(z.size)
+    fast = StreamingTwin(pm.three_mass(), use_angle=False)
+    rf = fast.advance(0.0, FS, z)
+    rs = StreamingTwin(pm.three_mass(), use_angle=False, linear_fast_path=False).advance(
+        0.0, FS, z)
+    assert fast.stats[6] == 0 and fast.stats[4] == z.size
+    assert np.max(np.abs(rf.gap_axial_m - rs.gap_axial_m)) < FAST_PATH_TOL_M
+    tight = StreamingTwin(pm.three_mass(), use_angle=False, fast_path_tol_m=2.5e-10)
+    tight.advance(0.0, FS, z)
+    assert tight.stats[6] > 0  # (the noise is what the budget is about)
