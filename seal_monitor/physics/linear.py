@@ -12,7 +12,7 @@ nonlinear integrator assumes):
 The linearisation comes from the same compiled right-hand side and Jacobian as the nonlinear
 integrator (``eval_rhs``), as in :mod:`.freq`; nothing here restates the equations.
 
-Validity is checked every sample, in the compiled loop (``engine._lin_step``):
+Validity is checked every sample, in the compiled loop (``engine._lin_sample``):
 
 - the contact and friction elements must stay in their nominal modes, with their switching
   functions at least a quarter of their equilibrium value plus their rate times a sample
@@ -21,11 +21,14 @@ Validity is checked every sample, in the compiled loop (``engine._lin_step``):
   linearisation leaves out (``r = f(y) - f_lin(y)``, evaluated with the compiled right-hand
   side at the end of every K-th sample on the path, K = ``check_every``), must keep the gap
   (axial and minimum, with tilt) within ``budget_m`` and each ring's displacement within four
-  times that. The residual is evaluated every sample, and only every K-th while the error
-  estimate, plus what the residual held over the next K samples would add, plus what its
-  last change repeated over them would add, is within half the budget (so in healthy
-  operation; near the budget every sample, as with K = 1). Between two evaluations K
-  samples apart the residual is taken to vary linearly, so over them
+  times that. The residual is evaluated every sample, and only every K-th while the faces
+  stay inside a trust region taken from the model (``_trust_region``: the gap element's
+  compression and rate close to the linearisation point, checked every sample; leaving it
+  forces an evaluation there) and the error estimate, plus what the residual held over the
+  next K samples would add, plus what its last change repeated over them would add, is
+  within half the budget (so in healthy operation; near the budget every sample, as with
+  K = 1). Between two evaluations c <= K samples apart the residual is taken to vary
+  linearly, so over them (written for c = K)
 
       e[k+K] = Phi^K e[k] + Ga r[k] + Gb r[k+K],
       Ga = sum_j Phi^(K-1-j) Gam (1 - (j + 1/2) / K),  Gb = sum_j Phi^(K-1-j) Gam (j + 1/2) / K,
