@@ -24,15 +24,16 @@ Integration (docs/performance.md): each sample interval goes either through the 
 fast path (advance_samples / _lin_sample, with physics/linear.py) or through a Rosenbrock method
 in the KPP form (Rodas4 by default; ROS4, Rodas3) over the states in use only, the rotor face
 coordinates moving exactly linearly, with event location (integrate_interval). The compiled
-loops carry no reference counting (see _bw) and allocate nothing.
+loops allocate nothing and are compiled without numba's reference-counting runtime
+(``_nrt=False``): every array they see is owned by the caller for the whole call, so no
+reference-count operation (a call per array per inlined helper) is left in them. Only
+eval_model and init_modes, which allocate and are called from Python, keep it.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, types
-from numba.core import cgutils
-from numba.extending import intrinsic
+from numba import njit
 
 # Element types.
 LINEAR = 0  # spring + viscous damper, axial and tilt (springs, O-ring elasticity)
@@ -87,31 +88,6 @@ GT_X = 4.0
 N_RQ = 3
 N_TQ = 16
 
-@intrinsic
-def _bw(typingctx, arr):
-    """A borrowed view of an array: same data, shape and strides, no memory-info pointer,
-    so the compiled code's reference counting on it is a null test instead of an atomic
-    operation. Only for arrays owned by the caller for the whole call (arguments from
-    Python): advance_samples borrows everything it is given once, at the top."""
-    if not isinstance(arr, types.Array):
-        return None
-
-    def codegen(context, builder, sig, args):
-        aty = sig.args[0]
-        src = context.make_array(aty)(context, builder, value=args[0])
-        dst = context.make_array(aty)(context, builder)
-        dst.meminfo = cgutils.get_null_value(dst.meminfo.type)
-        dst.parent = cgutils.get_null_value(dst.parent.type)
-        dst.nitems = src.nitems
-        dst.itemsize = src.itemsize
-        dst.data = src.data
-        dst.shape = src.shape
-        dst.strides = src.strides
-        return dst._getvalue()
-
-    return arr(arr), codegen
-
-
 STATUS_OK = 0
 STATUS_STEP_UNDERFLOW = 1
 STATUS_NONFINITE = 2
@@ -119,7 +95,7 @@ STATUS_TOO_MANY_STEPS = 3
 STATUS_BAD_INPUT = 4  # a non-finite input sample: nothing advanced
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, _nrt=False, error_model="numpy", inline="always")
 def _table_eval(tab_y, tab_dy, it, x0, dx, n, q, x):
     """Cubic Hermite in x = ln h of quantity q of table it; returns (y, dy/dx). Linear beyond
     the ends. (Indexes the 3-D table arrays directly: no array views in the hot loop.)"""
@@ -152,7 +128,7 @@ def _table_eval(tab_y, tab_dy, it, x0, dx, n, q, x):
     return val, der
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, _nrt=False, error_model="numpy", inline="always")
 def _film3(tab_y, tab_dy, it, x0, dx, n, h):
     """F_s, dF_s/dh, K_inf - K_s, its derivative, tau and dtau/dh at gap h from film table it
     (exp of the tabulated logarithms)."""
@@ -166,7 +142,7 @@ def _film3(tab_y, tab_dy, it, x0, dx, n, h):
     return v0, v0 * d0 / h, v1, v1 * d1 / h, v2, v2 * d2 / h
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, _nrt=False, error_model="numpy", inline="always")
 def _asperity(h, b, ro, ri, sig, ke, out):
     """Greenwood-Tripp asperity contact integrated over the face.
 
@@ -219,7 +195,7 @@ def _asperity(h, b, ro, ri, sig, ke, out):
     return any_c
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, _nrt=False, error_model="numpy", inline="always")
 def _body_index(nr, b):
     """State indices (z, v, a, w) of body b; -1 where the body is kinematic or fixed."""
     if b == 0:
@@ -230,7 +206,7 @@ def _body_index(nr, b):
     return 2 + i, 2 + nr + i, 2 + 2 * nr + i, 2 + 3 * nr + i
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, _nrt=False, error_model="numpy", inline="always")
 def _kin(y, nr, b, slope_z, slope_a):
     """Position, velocity, tilt and tilt rate of body b."""
     if b == 0:
@@ -241,7 +217,7 @@ def _kin(y, nr, b, slope_z, slope_a):
     return y[2 + i], y[2 + nr + i], y[2 + 2 * nr + i], y[2 + 3 * nr + i]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, _nrt=False, error_model="numpy")
 def _eval(
     y, slope_z, slope_a, modes, want_jac, dy, jac,
     nr, mass, inertia, p_force, p_moment,
@@ -454,8 +430,8 @@ def _eval(
 
 
 # The same right-hand side, inlined where it is called (integrate_interval, _lin_sample): those
-# become leaf functions, which keeps reference counting out of the compiled loops.
-_eval_inl = njit(cache=True, error_model="numpy", inline="always")(_eval.py_func)
+# become leaf functions.
+_eval_inl = njit(cache=True, _nrt=False, error_model="numpy", inline="always")(_eval.py_func)
 
 
 @njit(cache=True, error_model="numpy")
@@ -477,7 +453,7 @@ def eval_model(
           elem_f, elem_m, lp, asp)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, _nrt=False, error_model="numpy", inline="always")
 def switching(y, slope_z, modes, nr, etype, eiface, epar, eq0, gout):
     """Switching function of each element in its current mode (NaN: none).
 
@@ -504,7 +480,7 @@ def switching(y, slope_z, modes, nr, etype, eiface, epar, eq0, gout):
                 gout[e] = modes[e] * cd
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, _nrt=False, error_model="numpy", inline="always")
 def _crossed(t, mode, g0, g1):
     """Did switching function go from its admissible side to the other over a step?"""
     if np.isnan(g0) or np.isnan(g1):
@@ -517,7 +493,7 @@ def _crossed(t, mode, g0, g1):
     return g1 < 0.0 and g0 >= 0.0
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, _nrt=False, error_model="numpy", inline="always")
 def _lu_factor(a, piv, n):
     """In-place LU with partial pivoting of the leading n x n block of a."""
     for k in range(n):
@@ -546,7 +522,7 @@ def _lu_factor(a, piv, n):
     return True
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, _nrt=False, error_model="numpy", inline="always")
 def _lu_solve(a, piv, b, r, n):
     """Solve with the LU of the leading n x n block of a; row r of b (b[r, :n]) is the
     right-hand side and is overwritten."""
@@ -619,7 +595,7 @@ METHODS = {"rodas3": RODAS3, "ros4": ROS4, "rodas4": RODAS4}
 S_MAX = 6
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, _nrt=False, error_model="numpy", inline="always")
 def _err_norm(y, ynew, err, atol, rtol, act, na):
     """Root mean square of the scaled error over the integrated states."""
     acc = 0.0
@@ -631,7 +607,7 @@ def _err_norm(y, ynew, err, atol, rtol, act, na):
     return np.sqrt(acc / na)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, _nrt=False, error_model="numpy")
 def integrate_interval(y, modes, hstate, dt, sz, sa, atol, rtol, max_steps, stats, mdl, tilt,
                        act, na, wsv, tb):
     """Advance y over one sample interval of length dt [s] with the rotor face moving at
@@ -924,7 +900,7 @@ def integrate_interval(y, modes, hstate, dt, sz, sa, atol, rtol, max_steps, stat
     return STATUS_OK
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, _nrt=False, error_model="numpy", inline="always")
 def _switch_mode(e, y, slope_z, modes, nr, etype, eiface, epar, eq0):
     """Switch element e to its next mode at an event."""
     t = etype[e]
@@ -959,7 +935,7 @@ def init_modes(y, slope_z, modes, nr, etype, eiface, epar, eq0):
             modes[e] = 0
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, _nrt=False, error_model="numpy", inline="always")
 def _outputs(k, y, modes, nr, et, ei, ep, use_tilt, gap_elem, gap_kind, seat_elem, n_iface,
              asp, out_gap_axial, out_gap_min, out_liftoff, out_contact_f, out_ring_z,
              out_iface):
@@ -1003,7 +979,7 @@ def _outputs(k, y, modes, nr, et, ei, ep, use_tilt, gap_elem, gap_kind, seat_ele
         out_iface[k, kf] = True
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, _nrt=False, error_model="numpy", inline="always")
 def _tilt_in_use(y, a_next, nr, eq0, etype):
     """True unless the rotor tilt (now and at the end of the interval) and every tilt state
     are exactly zero: then the tilt equations stay at rest and are left out."""
@@ -1018,7 +994,7 @@ def _tilt_in_use(y, a_next, nr, eq0, etype):
     return False
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, _nrt=False, error_model="numpy", inline="always")
 def _lin_margins_ok(y, sz, sa, dt, use_tilt, nr, et, ei, ep, eq, gap_elem, gap_kind, l_gref,
                     l_nom):
     """The nominal contact / friction modes (and no asperity contact) hold with a margin over
@@ -1060,7 +1036,7 @@ def _lin_margins_ok(y, sz, sa, dt, use_tilt, nr, et, ei, ep, eq, gap_elem, gap_k
     return True
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, _nrt=False, error_model="numpy", inline="always")
 def _lin_in_trust(y, sz, nr, ei, gap_elem, tr):
     """Is the gap element's axial compression within tr[1] [m] of its value tr[0] at the
     linearisation point, and its rate within tr[2] [m/s]? (The region in which the fast
@@ -1071,7 +1047,7 @@ def _lin_in_trust(y, sz, nr, ei, gap_elem, tr):
     return abs(za - zb - tr[0]) <= tr[1] and abs(va - vb) <= tr[2]
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, _nrt=False, error_model="numpy", inline="always")
 def _lin_sample(y, modes, dt, zk, ak, sz, sa, use_tilt, tilt, mdl, gap_elem, gap_kind, lin,
                 linst, lws, stats):
     """One sample interval on the exact linear fast path, where that is valid (see
@@ -1118,7 +1094,8 @@ def _lin_sample(y, modes, dt, zk, ak, sz, sa, use_tilt, tilt, mdl, gap_elem, gap
         dn0 = zk - l_uref[0]
         dn1 = ak - l_uref[1]
         for i in range(m):
-            xk[i] = y[l_act[i]] - l_yref[l_act[i]]
+            ua = np.uint64(l_act[i])
+            xk[i] = y[ua] - l_yref[ua]
     # residuals (rows of the nonlinear elements only: the linear ones leave none): at the
     # start when entering (into r_prev), then after the step at its end (into r_new)
     for pss in range(2):
@@ -1134,11 +1111,15 @@ def _lin_sample(y, modes, dt, zk, ak, sz, sa, use_tilt, tilt, mdl, gap_elem, gap
                     jhi = l_nax if i < l_nax else m
                 acc = (l_g0[i, 0] * du0 + l_g0[i, 1] * du1 + l_g1[i, 0] * dn0
                        + l_g1[i, 1] * dn1)
-                for j in range(jlo, jhi):
-                    acc += l_phi[i, j] * xk[j]
+                # unsigned indices: no negative-index wraparound in the hot product
+                ui = np.uint64(i)
+                for jj in range(jhi - jlo):
+                    uj = np.uint64(jlo + jj)
+                    acc += l_phi[ui, uj] * xk[uj]
                 xn[i] = acc
             for i in range(m):
-                y[l_act[i]] = l_yref[l_act[i]] + xn[i]
+                ua = np.uint64(l_act[i])
+                y[ua] = l_yref[ua] + xn[i]
                 xk[i] = xn[i]
             y[0] = zk
             y[1] = ak
@@ -1251,13 +1232,13 @@ def _lin_sample(y, modes, dt, zk, ak, sz, sa, use_tilt, tilt, mdl, gap_elem, gap
     return lin_ok
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, _nrt=False, error_model="numpy", inline="always")
 def _carve(buf, o, n):
     """buf[o:o + n] and the next offset."""
     return buf[o:o + n], o + n
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, _nrt=False, error_model="numpy")
 def advance_samples(y, modes, hstate, dt, z_in, a_in, atol, rtol, max_steps, stats, mf, mi,
                     mdims, use_tilt, ocfg, lf, li, ldims, lsf, lsi, tf, wf, wi, outs):
     """Advance the chain sample by sample: for each k the rotor face moves linearly from
@@ -1274,12 +1255,10 @@ def advance_samples(y, modes, hstate, dt, z_in, a_in, atol, rtol, max_steps, sta
     fast path; lsf, lsi the fast path's state (error estimate and last residual; flag [on
     path, states in use]); tf the Rosenbrock tableau; wf, wi work arrays (no state: every
     entry is written before it is read within a sample); ocfg: (gap element, gap kind, seat
-    element, interfaces); outs: the output arrays. Every array is borrowed (_bw) once here,
-    so nothing in the loops counts references.
+    element, interfaces); outs: the output arrays. Compiled without the reference-counting
+    runtime (module docstring): nothing in the loops counts references.
     """
     nr, ne, nt, nx, nax, nall, nsm = mdims
-    mf = _bw(mf)
-    mi = _bw(mi)
     o = 0
     mass, o = _carve(mf, o, nr)
     inertia, o = _carve(mf, o, nr)
@@ -1304,16 +1283,8 @@ def advance_samples(y, modes, hstate, dt, z_in, a_in, atol, rtol, max_steps, sta
     mdl = (nr, mass, inertia, pfo, pmo, et, ei, ep, eq, etb, ty, tdy, tx0, tdx, tn)
     gap_elem, gap_kind, seat_elem, n_iface = ocfg
     o0, o1, o2, o3, o4, o5 = outs
-    o0 = _bw(o0)
-    o1 = _bw(o1)
-    o2 = _bw(o2)
-    o3 = _bw(o3)
-    o4 = _bw(o4)
-    o5 = _bw(o5)
     l_on, l_na, l_nax, l_dec, l_nnl, l_nout, n, nec, l_etilt, l_k = ldims
     lkk = l_k if l_k > 1 else 1
-    lf = _bw(lf)
-    li = _bw(li)
     o = 0
     phif, o = _carve(lf, o, l_na * l_na)
     l_g0f, o = _carve(lf, o, l_na * 2)
@@ -1351,11 +1322,9 @@ def advance_samples(y, modes, hstate, dt, z_in, a_in, atol, rtol, max_steps, sta
            l_yref, l_uref, l_fref, l_coutf.reshape((l_nout, l_na)), l_bud,
            l_wdcf.reshape((l_nout, l_na)), l_gref, l_nom, l_nl, l_nnl, c_et, c_ei,
            c_epf.reshape((nec, NPAR)), c_eq, c_etb, c_nom, l_etilt, l_k)
-    lsf = _bw(lsf)
     e_est = lsf[0:n]
     r_prev = lsf[n:2 * n]
-    linst = (_bw(lsi), e_est, r_prev)
-    tf = _bw(tf)
+    linst = (lsi, e_est, r_prev)
     ns = nsm
     o = 0
     raf, o = _carve(tf, o, ns * ns)
@@ -1367,7 +1336,6 @@ def advance_samples(y, modes, hstate, dt, z_in, a_in, atol, rtol, max_steps, sta
     ctl, o = _carve(tf, o, 3)
     elo = tf[o]
     tb = (ns, raf.reshape((ns, ns)), rcf.reshape((ns, ns)), rm, re, rg, rnf, elo, ctl)
-    wf = _bw(wf)
     o = 0
     f0, o = _carve(wf, o, n)
     fcn, o = _carve(wf, o, n)
@@ -1400,19 +1368,12 @@ def advance_samples(y, modes, hstate, dt, z_in, a_in, atol, rtol, max_steps, sta
     em2, o = _carve(wf, o, ne)
     lp2f, o = _carve(wf, o, 24)
     asp3, o = _carve(wf, o, 6)
-    piv = _bw(wi)
+    piv = wi
     wsv = (f0, fcn, work, kstf.reshape((ns, n)), jacf.reshape((n, n)), luf.reshape((n, n)),
            piv, dfdt, ynew, ytry, ycross, err, g0, g1, gt, elem_f, elem_m, lpf.reshape((4, 6)),
            asp)
     lws = (fcn2, jac2f.reshape((n, n)), ef2, em2, lp2f.reshape((4, 6)), asp3, ysave, xk, xn,
            rbar, r_new, e_new)
-    y = _bw(y)
-    modes = _bw(modes)
-    hstate = _bw(hstate)
-    z_in = _bw(z_in)
-    a_in = _bw(a_in)
-    atol = _bw(atol)
-    stats = _bw(stats)
     n = y.shape[0]
     nsmp = z_in.shape[0]
     for k in range(nsmp):
