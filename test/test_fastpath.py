@@ -15,7 +15,12 @@ import physics_models as pm
 from jacobian_check import jacobian_mismatch
 from seal_monitor.physics import engine as E
 from seal_monitor.physics.freq import discretise, linearise
-from seal_monitor.physics.linear import active_states, build_linear_path
+from seal_monitor.physics.linear import (
+    active_states,
+    build_linear_path,
+    build_linear_paths,
+    pack_paths,
+)
 from seal_monitor.physics.reference import reference_run
 from seal_monitor.physics.twin import StreamingTwin, static_equilibrium
 
@@ -145,10 +150,11 @@ def test_fast_path_hands_over_before_any_mode_switch():
     assert np.max(np.abs(rf.gap_axial_m[:first] - rs.gap_axial_m[:first])) < FAST_PATH_TOL_M
 
 
-def test_friction_sticks_on_the_fast_path_and_slips_off_it():
+def test_friction_sticks_on_the_fast_path_and_slips_on_its_slip_paths():
     """Contact seal with O-ring friction: a vibration too small to overcome the friction
-    stays on the fast path (stuck is linear); a larger one slips, and the slip is handled by
-    the nonlinear integrator with events."""
+    stays on the fast path (stuck is linear); a larger one slips, and the slip phases run on
+    the slip-mode paths (linear too: constant force +-R), while every stick/slip switch
+    happens on a nonlinearly integrated sample, as in the nonlinear engine."""
     m = pm.contact_seal(friction_n=100.0)
     _, z = _sine(60.0, 0.5e-6, 0.05)
     tw = StreamingTwin(m, use_angle=False)
@@ -156,10 +162,63 @@ def test_friction_sticks_on_the_fast_path_and_slips_off_it():
     assert tw.stats[4] == z.size and r.events == 0
     rs = StreamingTwin(m, use_angle=False, linear_fast_path=False).advance(0.0, FS, z)
     assert np.max(np.abs(r.ring_z_m - rs.ring_z_m)) < 4 * FAST_PATH_TOL_M
-    _, z = _sine(60.0, 20e-6, 0.05)
+    t, z = _sine(60.0, 20e-6, 0.05)
     tw = StreamingTwin(m, use_angle=False)
-    r = tw.advance(0.0, FS, z)
-    assert r.events > 0 and tw.stats[7] > 0
+    n_events, on_fast, gap = [], [], []
+    for i in range(z.size):
+        ev0, lin0 = tw.stats[2], tw.stats[4]
+        ri = tw.advance(t[i], FS, z[i:i + 1])
+        n_events.append(tw.stats[2] - ev0)
+        on_fast.append(tw.stats[4] - lin0 == 1)
+        gap.append(ri.ring_z_m[0, 0])
+    n_events, on_fast = np.array(n_events), np.array(on_fast)
+    slow = StreamingTwin(m, use_angle=False, linear_fast_path=False)
+    rs = slow.advance(0.0, FS, z)
+    assert rs.events > 4  # it slips both ways, and sticks again at each reversal
+    assert n_events.sum() == rs.events
+    assert not np.any(n_events[on_fast])  # no switch was handled on a fast path
+    assert on_fast.mean() > 0.9  # stuck and slipping alike
+    assert tw.stats[6] <= 3 * n_events.sum()  # hand-overs near the switches only
+    assert np.max(np.abs(np.array(gap) - rs.ring_z_m[:, 0])) < 4 * FAST_PATH_TOL_M
+
+
+def test_slip_paths_are_the_chain_linearised_in_the_slip_modes():
+    """One path per friction mode (stuck, slipping either way), all about the same point:
+    the slipping ones carry the friction force as their constant term, the stuck one none;
+    the stuck path's margin on R - |f| is far smaller than R (the budget's force error)."""
+    m = pm.contact_seal(friction_n=100.0)
+    cc = StreamingTwin(m).cc
+    y, modes = static_equilibrium(cc, 0.0, 0.0, use_tilt=False)
+    paths = build_linear_paths(cc, y, modes, False, 1.0 / FS, 1e-9)
+    fe = int(np.nonzero(cc.etype == E.FRICTION)[0][0])
+    assert sorted(int(p.modes_ref[fe]) for p in paths) == [-1, 0, 1]
+    assert paths[0].modes_ref[fe] == modes[fe] == 0
+    v = int(np.nonzero(paths[0].act == 2 + cc.n_rings)[0][0])  # the ring's velocity row
+    assert abs(paths[0].cst[v]) < 1e-12
+    for p in paths[1:]:
+        # after one sample at rest the ring moves as the friction force alone pushes it
+        sign = p.modes_ref[fe]
+        expect = -sign * cc.epar[fe, E.P_R] / cc.mass[0] * p.gam[v, v]
+        assert p.cst[v] == pytest.approx(expect, rel=1e-3)
+    assert 0 < paths[0].g_ref[fe] < 0.05 * cc.epar[fe, E.P_R]
+    lf, li, dims, table = pack_paths(paths)
+    assert table.shape == (3, 2 + len(cc.etype)) and table[0, 0] == 0 and table[0, 1] == 0
+
+
+def test_block_split_invariance_through_stick_slip():
+    """The slip paths are chosen from the twin's modes alone: the contact seal slipping
+    both ways gives the same result however its samples are split into blocks."""
+    m = pm.contact_seal(friction_n=100.0)
+    _, z = _sine(60.0, 20e-6, 0.06)
+    whole_tw = StreamingTwin(m, use_angle=False)
+    whole = whole_tw.advance(0.0, FS, z)
+    assert whole.events > 4 and whole_tw.stats[4] > 0.9 * z.size
+    for seed in (1, 2):
+        _, parts = _split_run(m, z, use_angle=False, seed=seed)
+        np.testing.assert_array_equal(np.concatenate([p.ring_z_m for p in parts]),
+                                      whole.ring_z_m)
+        np.testing.assert_array_equal(np.concatenate([p.contact_force_n for p in parts]),
+                                      whole.contact_force_n)
 
 
 def test_tilt_states_left_out_while_the_tilt_is_at_rest():

@@ -995,11 +995,15 @@ def _tilt_in_use(y, a_next, nr, eq0, etype):
 
 
 @njit(cache=True, _nrt=False, error_model="numpy", inline="always")
-def _lin_margins_ok(y, sz, sa, dt, use_tilt, nr, et, ei, ep, eq, gap_elem, gap_kind, l_gref,
-                    l_nom):
-    """The nominal contact / friction modes (and no asperity contact) hold with a margin over
-    the next interval: the switching functions stay at least a quarter of their value at the
-    linearisation point plus their rate times dt away from zero."""
+def _lin_margins_ok(y, yprev, sz, sa, dt, use_tilt, nr, et, ei, ep, eq, gap_elem, gap_kind,
+                    l_gref, l_nom):
+    """The path's contact / friction modes (and no asperity contact) hold with a margin over
+    the interval: the switching functions stay at least a quarter of their value at the
+    linearisation point plus their rate times dt away from zero. A slipping friction element
+    (whose switching function, the relative velocity in the slip direction, is zero there)
+    must keep slipping at the start (yprev, the state at the start of the interval; y itself
+    before the step) and at the end, with the end value at least its change over the
+    interval: the velocity has not halved in one sample, so it did not pass through zero."""
     ne = et.shape[0]
     for e in range(ne):
         t = et[e]
@@ -1016,9 +1020,16 @@ def _lin_margins_ok(y, sz, sa, dt, use_tilt, nr, et, ei, ep, eq, gap_elem, gap_k
                 p = -p
             if not (p >= 0.25 * abs(l_gref[e]) + abs(cd) * dt):  # (False for NaN)
                 return False
-        else:
+        elif l_nom[e] == 0:
             g = ep[e, P_R] - abs(ep[e, P_KB] * (c - y[eq[e]]))
             if not (g >= 0.25 * abs(l_gref[e]) + ep[e, P_KB] * abs(cd) * dt):
+                return False
+        else:
+            _, vpa, _, _ = _kin(yprev, nr, k, sz, 0.0)
+            _, vpb, _, _ = _kin(yprev, nr, k + 1, sz, 0.0)
+            g = l_nom[e] * cd
+            gp = l_nom[e] * (vpa - vpb)
+            if not (gp > 0.0 and g > 0.0 and g >= abs(g - gp)):
                 return False
     if gap_kind == 0:
         ge = gap_elem
@@ -1056,7 +1067,7 @@ def _lin_sample(y, modes, dt, zk, ak, sz, sa, use_tilt, tilt, mdl, gap_elem, gap
     nr, mass, inertia, pfo, pmo, et, ei, ep, eq, etb, ty, tdy, tx0, tdx, tn = mdl
     l_on, l_act, l_na, l_nax, l_dec, l_phi, l_g0, l_g1, l_a, l_b0, l_b1, l_ga, l_gb, \
         l_phik, l_wk, l_tr, l_yref, l_uref, l_fref, l_cout, l_bud, l_wdc, l_gref, l_nom, \
-        l_nl, l_nnl, c_et, c_ei, c_ep, c_eq, c_etb, c_nom, l_etilt, l_k = lin
+        l_nl, l_nnl, c_et, c_ei, c_ep, c_eq, c_etb, c_nom, l_etilt, l_k, l_cst = lin
     flag, e_est, r_prev = linst
     fcn, jac, elem_f, elem_m, lp, asp, ysave, xk, xn, _rbar, r_new, e_new = lws
     ne = et.shape[0]
@@ -1083,7 +1094,7 @@ def _lin_sample(y, modes, dt, zk, ak, sz, sa, use_tilt, tilt, mdl, gap_elem, gap
     chk = False
     if entering:
         flag[0] = 0
-        lin_ok = _lin_margins_ok(y, sz, sa, dt, ev_tilt, nr, et, ei, ep, eq, gap_elem,
+        lin_ok = _lin_margins_ok(y, y, sz, sa, dt, ev_tilt, nr, et, ei, ep, eq, gap_elem,
                                  gap_kind, l_gref, l_nom)
     stepped = False
     if lin_ok:
@@ -1109,7 +1120,7 @@ def _lin_sample(y, modes, dt, zk, ak, sz, sa, use_tilt, tilt, mdl, gap_elem, gap
                 if l_dec:
                     jlo = 0 if i < l_nax else l_nax
                     jhi = l_nax if i < l_nax else m
-                acc = (l_g0[i, 0] * du0 + l_g0[i, 1] * du1 + l_g1[i, 0] * dn0
+                acc = (l_cst[i] + l_g0[i, 0] * du0 + l_g0[i, 1] * du1 + l_g1[i, 0] * dn0
                        + l_g1[i, 1] * dn1)
                 # unsigned indices: no negative-index wraparound in the hot product
                 ui = np.uint64(i)
@@ -1124,7 +1135,7 @@ def _lin_sample(y, modes, dt, zk, ak, sz, sa, use_tilt, tilt, mdl, gap_elem, gap
             y[0] = zk
             y[1] = ak
             stepped = True
-            if not _lin_margins_ok(y, sz, sa, dt, ev_tilt, nr, et, ei, ep, eq, gap_elem,
+            if not _lin_margins_ok(y, ysave, sz, sa, dt, ev_tilt, nr, et, ei, ep, eq, gap_elem,
                                    gap_kind, l_gref, l_nom):
                 lin_ok = False
                 continue
@@ -1238,9 +1249,69 @@ def _carve(buf, o, n):
     return buf[o:o + n], o + n
 
 
+@njit(cache=True, _nrt=False, error_model="numpy", inline="always")
+def _carve_path(lf, li, ldims, ne, of, oi):
+    """The arrays of the fast path at offsets (of, oi) of the packed buffers, in the order
+    linear.LinearPath.pack lays them out (views, no copies)."""
+    l_on, l_na, l_nax, l_dec, l_nnl, l_nout, n, nec, l_etilt, l_k = ldims
+    lkk = l_k if l_k > 1 else 1
+    o = of
+    phif, o = _carve(lf, o, l_na * l_na)
+    l_g0f, o = _carve(lf, o, l_na * 2)
+    l_g1f, o = _carve(lf, o, l_na * 2)
+    l_af, o = _carve(lf, o, l_na * l_na)
+    l_b0f, o = _carve(lf, o, l_na * 2)
+    l_b1f, o = _carve(lf, o, l_na * 2)
+    l_gaf, o = _carve(lf, o, lkk * l_na * l_na)
+    l_gbf, o = _carve(lf, o, lkk * l_na * l_na)
+    l_phikf, o = _carve(lf, o, lkk * l_na * l_na)
+    l_wkf, o = _carve(lf, o, l_nout * l_na)
+    l_tr, o = _carve(lf, o, 3)
+    l_yref, o = _carve(lf, o, n)
+    l_uref, o = _carve(lf, o, 2)
+    l_fref, o = _carve(lf, o, l_na)
+    l_coutf, o = _carve(lf, o, l_nout * l_na)
+    l_bud, o = _carve(lf, o, l_nout)
+    l_wdcf, o = _carve(lf, o, l_nout * l_na)
+    l_gref, o = _carve(lf, o, ne)
+    c_epf, o = _carve(lf, o, nec * NPAR)
+    l_cst, o = _carve(lf, o, l_na)
+    o = oi
+    l_act, o = _carve(li, o, l_na)
+    l_nom, o = _carve(li, o, ne)
+    l_nl, o = _carve(li, o, l_nnl)
+    c_et, o = _carve(li, o, nec)
+    c_ei, o = _carve(li, o, nec)
+    c_eq, o = _carve(li, o, nec)
+    c_etb, o = _carve(li, o, nec)
+    c_nom, o = _carve(li, o, nec)
+    return (l_on, l_act, l_na, l_nax, l_dec, phif.reshape((l_na, l_na)),
+            l_g0f.reshape((l_na, 2)), l_g1f.reshape((l_na, 2)), l_af.reshape((l_na, l_na)),
+            l_b0f.reshape((l_na, 2)), l_b1f.reshape((l_na, 2)),
+            l_gaf.reshape((lkk, l_na, l_na)), l_gbf.reshape((lkk, l_na, l_na)),
+            l_phikf.reshape((lkk, l_na, l_na)), l_wkf.reshape((l_nout, l_na)), l_tr,
+            l_yref, l_uref, l_fref, l_coutf.reshape((l_nout, l_na)), l_bud,
+            l_wdcf.reshape((l_nout, l_na)), l_gref, l_nom, l_nl, l_nnl, c_et, c_ei,
+            c_epf.reshape((nec, NPAR)), c_eq, c_etb, c_nom, l_etilt, l_k, l_cst)
+
+
+@njit(cache=True, _nrt=False, error_model="numpy", inline="always")
+def _find_path(modes, ltab, ne):
+    """The row of the path table whose modes are the current ones, or -1."""
+    for p in range(ltab.shape[0]):
+        same = True
+        for e in range(ne):
+            if ltab[p, 2 + e] != modes[e]:
+                same = False
+                break
+        if same:
+            return p
+    return -1
+
+
 @njit(cache=True, _nrt=False, error_model="numpy")
 def advance_samples(y, modes, hstate, dt, z_in, a_in, atol, rtol, max_steps, stats, mf, mi,
-                    mdims, use_tilt, ocfg, lf, li, ldims, lsf, lsi, tf, wf, wi, outs):
+                    mdims, use_tilt, ocfg, lf, li, ldims, ltab, lsf, lsi, tf, wf, wi, outs):
     """Advance the chain sample by sample: for each k the rotor face moves linearly from
     its current position y[0], y[1] to (z_in[k], a_in[k]) over dt [s]; outputs are written
     at the end of each interval. Returns (status, samples done).
@@ -1252,9 +1323,11 @@ def advance_samples(y, modes, hstate, dt, z_in, a_in, atol, rtol, max_steps, sta
     The arrays come packed into a few flat buffers (twin.pack_model, twin.pack_tableau,
     twin.workspace and linear.LinearPath.pack lay them out in the order they are cut here):
     mf, mi the model (and the integrated state sets), mdims its sizes; lf, li, ldims the
-    fast path; lsf, lsi the fast path's state (error estimate and last residual; flag [on
-    path, states in use]); tf the Rosenbrock tableau; wf, wi work arrays (no state: every
-    entry is written before it is read within a sample); ocfg: (gap element, gap kind, seat
+    fast paths (linear.pack_paths: one per combination of friction modes), ltab their table
+    (offsets and modes; the path of the current modes is used); lsf, lsi the fast path's
+    state (error estimate and last residual; flag [on path, states in use, ...]); tf the
+    Rosenbrock tableau; wf, wi work arrays (no state: every entry is written before it is
+    read within a sample); ocfg: (gap element, gap kind, seat
     element, interfaces); outs: the output arrays. Compiled without the reference-counting
     runtime (module docstring): nothing in the loops counts references.
     """
@@ -1284,44 +1357,11 @@ def advance_samples(y, modes, hstate, dt, z_in, a_in, atol, rtol, max_steps, sta
     gap_elem, gap_kind, seat_elem, n_iface = ocfg
     o0, o1, o2, o3, o4, o5 = outs
     l_on, l_na, l_nax, l_dec, l_nnl, l_nout, n, nec, l_etilt, l_k = ldims
-    lkk = l_k if l_k > 1 else 1
-    o = 0
-    phif, o = _carve(lf, o, l_na * l_na)
-    l_g0f, o = _carve(lf, o, l_na * 2)
-    l_g1f, o = _carve(lf, o, l_na * 2)
-    l_af, o = _carve(lf, o, l_na * l_na)
-    l_b0f, o = _carve(lf, o, l_na * 2)
-    l_b1f, o = _carve(lf, o, l_na * 2)
-    l_gaf, o = _carve(lf, o, lkk * l_na * l_na)
-    l_gbf, o = _carve(lf, o, lkk * l_na * l_na)
-    l_phikf, o = _carve(lf, o, lkk * l_na * l_na)
-    l_wkf, o = _carve(lf, o, l_nout * l_na)
-    l_tr, o = _carve(lf, o, 3)
-    l_yref, o = _carve(lf, o, n)
-    l_uref, o = _carve(lf, o, 2)
-    l_fref, o = _carve(lf, o, l_na)
-    l_coutf, o = _carve(lf, o, l_nout * l_na)
-    l_bud, o = _carve(lf, o, l_nout)
-    l_wdcf, o = _carve(lf, o, l_nout * l_na)
-    l_gref, o = _carve(lf, o, ne)
-    c_epf, o = _carve(lf, o, nec * NPAR)
-    o = 0
-    l_act, o = _carve(li, o, l_na)
-    l_nom, o = _carve(li, o, ne)
-    l_nl, o = _carve(li, o, l_nnl)
-    c_et, o = _carve(li, o, nec)
-    c_ei, o = _carve(li, o, nec)
-    c_eq, o = _carve(li, o, nec)
-    c_etb, o = _carve(li, o, nec)
-    c_nom, o = _carve(li, o, nec)
-    lin = (l_on, l_act, l_na, l_nax, l_dec, phif.reshape((l_na, l_na)),
-           l_g0f.reshape((l_na, 2)), l_g1f.reshape((l_na, 2)), l_af.reshape((l_na, l_na)),
-           l_b0f.reshape((l_na, 2)), l_b1f.reshape((l_na, 2)), l_gaf.reshape((lkk, l_na, l_na)),
-           l_gbf.reshape((lkk, l_na, l_na)), l_phikf.reshape((lkk, l_na, l_na)),
-           l_wkf.reshape((l_nout, l_na)), l_tr,
-           l_yref, l_uref, l_fref, l_coutf.reshape((l_nout, l_na)), l_bud,
-           l_wdcf.reshape((l_nout, l_na)), l_gref, l_nom, l_nl, l_nnl, c_et, c_ei,
-           c_epf.reshape((nec, NPAR)), c_eq, c_etb, c_nom, l_etilt, l_k)
+    npath = ltab.shape[0]
+    cur = _find_path(modes, ltab, ne)
+    if cur < 0:
+        cur = 0
+    lin = _carve_path(lf, li, ldims, ne, ltab[cur, 0], ltab[cur, 1])
     e_est = lsf[0:n]
     r_prev = lsf[n:2 * n]
     linst = (lsi, e_est, r_prev)
@@ -1386,6 +1426,13 @@ def advance_samples(y, modes, hstate, dt, z_in, a_in, atol, rtol, max_steps, sta
         sa = (ak - y[1]) / dt
         tilt = use_tilt and _tilt_in_use(y, ak, nr, eq, et)
         lin_ok = False
+        if l_on and npath > 1 and _find_path(modes, ltab[cur:cur + 1], ne) < 0:
+            # the modes changed (at an event of the last nonlinear sample): their own path
+            p = _find_path(modes, ltab, ne)
+            if p >= 0:
+                cur = p
+                lin = _carve_path(lf, li, ldims, ne, ltab[cur, 0], ltab[cur, 1])
+                lsi[0] = 0  # entering it
         if l_on:
             lin_ok = _lin_sample(y, modes, dt, zk, ak, sz, sa, use_tilt, tilt, mdl, gap_elem,
                                  gap_kind, lin, linst, lws, stats)

@@ -12,11 +12,23 @@ nonlinear integrator assumes):
 The linearisation comes from the same compiled right-hand side and Jacobian as the nonlinear
 integrator (``eval_rhs``), as in :mod:`.freq`; nothing here restates the equations.
 
+Friction: an O-ring's Coulomb friction is exactly linear in each of its modes (stuck: the
+pre-slip spring; slipping either way: the constant force +-R, the slider following the ring).
+``build_linear_paths`` therefore builds one path per combination of the friction elements'
+modes, all about the same point (a slipping mode adds the constant term Gam f(y_ref), the
+friction force), and the compiled loop steps the path of the current modes: a contact seal's
+O-ring that slips twice a vibration cycle runs on the fast path between its switches, and
+only the samples where it switches (sticks at a velocity reversal, breaks loose where |f|
+reaches R) are integrated nonlinearly, with event location.
+
 Validity is checked every sample, in the compiled loop (``engine._lin_sample``):
 
-- the contact and friction elements must stay in their nominal modes, with their switching
+- the contact and friction elements must stay in the path's modes, with their switching
   functions at least a quarter of their equilibrium value plus their rate times a sample
-  period away from zero, and the faces must stay clear of asperity contact the same way;
+  period away from zero (stuck friction: R - |f| at least twice the force error the budget
+  allows plus its rate times a period; slipping friction: the relative velocity must keep
+  its sign and not halve within a sample), and the faces must stay clear of asperity
+  contact the same way;
 - the running first-order estimate of the linear path's own error, driven by the residual the
   linearisation leaves out (``r = f(y) - f_lin(y)``, evaluated with the compiled right-hand
   side at the end of every K-th sample on the path, K = ``check_every``), must keep the gap
@@ -45,6 +57,7 @@ state and the input samples only, so block-split invariance holds.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -55,6 +68,7 @@ from .chain import CompiledChain
 
 SLOPE_EPS = 1e-3  # rotor face rate step for the (exact, linear) rate derivative [m/s, rad/s]
 HORIZON_DOUBLINGS = 12  # 2^12 samples summed for the steady-state residual-to-error gain
+MAX_FRICTION_PATHS = 2  # friction elements given slip-mode paths (3^n paths in all)
 
 
 def active_states(cc: CompiledChain, use_tilt: bool) -> tuple[np.ndarray, np.ndarray]:
@@ -86,6 +100,8 @@ class LinearPath:
 
     a, b0, b1, f_ref: the linearisation of the nonlinear elements alone (rows nl_rows), for
     the residual; phi, g0, g1, gam: the exact discretisation of the whole linearised chain;
+    cst = Gam f(y_ref): its constant term (zero to round-off at the equilibrium; a slipping
+    friction element's constant force otherwise);
     phi_k, gam_a, gam_b: the error estimate's recursion over 1 .. check_every samples
     (stacked; see the module docstring); w_k: the budgeted outputs' error from a residual
     held over check_every samples; trust: where the residual may go unevaluated between
@@ -98,6 +114,7 @@ class LinearPath:
     phi: np.ndarray
     g0: np.ndarray
     g1: np.ndarray
+    cst: np.ndarray
     a: np.ndarray
     b0: np.ndarray
     b1: np.ndarray
@@ -134,7 +151,7 @@ class LinearPath:
                              self.gam_a.ravel(), self.gam_b.ravel(), self.phi_k.ravel(),
                              self.w_k.ravel(), self.trust, self.y_ref, self.u_ref, self.f_ref,
                              self.c_out.ravel(), self.budget, self.w_dc.ravel(), self.g_ref,
-                             cc.epar[nle].ravel()])
+                             cc.epar[nle].ravel(), self.cst])
         li = np.concatenate([self.act, self.modes_ref, self.nl_rows, cc.etype[nle],
                              cc.eiface[nle], cc.eq0[nle], cc.etab[nle],
                              self.modes_ref[nle]]).astype(np.int64)
@@ -328,6 +345,9 @@ def build_linear_path(cc: CompiledChain, y_ref: np.ndarray, modes_ref: np.ndarra
         for mat in (g0, g1):
             mat[:nax, 1] = 0.0
             mat[nax:, 0] = 0.0
+    # the constant term: the right-hand side at the linearisation point (zero to round-off in
+    # the equilibrium's own modes; a slipping friction element's force +-R in a slip mode)
+    cst = gam @ f_full[act]
     # outputs whose error is budgeted: axial gap, minimum gap (axial +- r_o tilt), rings
     pos = {int(s): i for i, s in enumerate(act)}
     nr = cc.n_rings
@@ -378,7 +398,11 @@ def build_linear_path(cc: CompiledChain, y_ref: np.ndarray, modes_ref: np.ndarra
     E.switching(y_ref, 0.0, modes_ref, nr, cc.etype, cc.eiface, cc.epar, cc.eq0, g_ref)
     for e, t in enumerate(cc.etype):
         if t == E.FRICTION:
-            g_ref[e] = cc.epar[e, E.P_R]
+            # stuck: the margin (a quarter of g_ref) on R - |f| is twice the largest slider
+            # force error the budget allows (rings within 4 budgets, the stuck slider exact);
+            # slipping: g_ref is not used (engine._lin_margins_ok)
+            kb = float(cc.epar[e, E.P_KB])
+            g_ref[e] = min(float(cc.epar[e, E.P_R]), 4.0 * 2.0 * kb * 4.0 * budget_m)
         elif t == E.GAS_FILM:
             k = int(cc.eiface[e])
             za = y_ref[0] if k == 0 else y_ref[2 + k - 1]
@@ -436,7 +460,8 @@ def build_linear_path(cc: CompiledChain, y_ref: np.ndarray, modes_ref: np.ndarra
               and np.max(np.abs(np.linalg.eigvals(phi))) < 1.0 + 1e-9)
     return LinearPath(
         act=act, n_axial=nax, decoupled=decoupled, phi=np.ascontiguousarray(phi),
-        g0=np.ascontiguousarray(g0), g1=np.ascontiguousarray(g1), a=a_p, b0=b0p, b1=b1p_nl,
+        g0=np.ascontiguousarray(g0), g1=np.ascontiguousarray(g1), cst=cst, a=a_p, b0=b0p,
+        b1=b1p_nl,
         gam=np.ascontiguousarray(gam), phi_k=np.ascontiguousarray(phi_k),
         gam_a=np.ascontiguousarray(gam_a), gam_b=np.ascontiguousarray(gam_b),
         w_k=np.ascontiguousarray(w_k), check_every=kk,
@@ -449,6 +474,53 @@ def build_linear_path(cc: CompiledChain, y_ref: np.ndarray, modes_ref: np.ndarra
     )
 
 
+def build_linear_paths(cc: CompiledChain, y_ref: np.ndarray, modes_ref: np.ndarray,
+                       use_tilt: bool, dt_s: float, budget_m: float,
+                       check_every: int = 1) -> list[LinearPath]:
+    """The fast path in the equilibrium's own modes (first), and the same chain linearised
+    about the same point y_ref in every other combination of its friction elements' modes
+    (stuck, slipping either way; up to MAX_FRICTION_PATHS elements, 3^n paths in all).
+
+    A slipping friction element is exactly linear too (a constant force +-R, its slider
+    following the ring), so between two mode switches of an O-ring's friction the chain
+    needs no nonlinear integration: the compiled loop picks the path of the current modes
+    (``engine._find_path``). Arguments as ``build_linear_path``; paths that do not
+    discretise are left out."""
+    paths = [build_linear_path(cc, y_ref, modes_ref, use_tilt, dt_s, budget_m, check_every)]
+    fric = [e for e, t in enumerate(cc.etype) if t == E.FRICTION]
+    if not paths[0].on or not fric or len(fric) > MAX_FRICTION_PATHS:
+        return paths
+    for combo in itertools.product((0, 1, -1), repeat=len(fric)):
+        md = np.asarray(modes_ref, dtype=np.int64).copy()
+        md[fric] = combo
+        if np.array_equal(md, modes_ref):
+            continue
+        lp = build_linear_path(cc, y_ref, md, use_tilt, dt_s, budget_m, check_every)
+        if lp.on:
+            paths.append(lp)
+    return paths
+
+
+def pack_paths(paths: list[LinearPath]) -> tuple[np.ndarray, np.ndarray, tuple, np.ndarray]:
+    """Several paths for the compiled loop: their float and int buffers one after the other,
+    the sizes (the same for all: only paths with the first one's sizes are kept), and a
+    table with a row per path: its float offset, its int offset, its modes."""
+    packed = [(p, p.pack()) for p in paths]
+    dims = packed[0][1][2]
+    kept = [p for p, pt in packed if pt[2] == dims]
+    parts = [pt for _, pt in packed if pt[2] == dims]
+    ne = len(paths[0].modes_ref)
+    table = np.zeros((len(parts), 2 + ne), dtype=np.int64)
+    of = oi = 0
+    for r, (pt, p) in enumerate(zip(parts, kept, strict=True)):
+        table[r, 0], table[r, 1] = of, oi
+        table[r, 2:] = p.modes_ref
+        of += pt[0].size
+        oi += pt[1].size
+    return (np.concatenate([pt[0] for pt in parts]), np.concatenate([pt[1] for pt in parts]),
+            dims, table)
+
+
 def disabled_path(cc: CompiledChain, use_tilt: bool) -> LinearPath:
     """A LinearPath that never applies (same array types, for the compiled loop)."""
     _, act = active_states(cc, use_tilt)
@@ -456,7 +528,8 @@ def disabled_path(cc: CompiledChain, use_tilt: bool) -> LinearPath:
     z2 = np.zeros((na, 2))
     zn = np.zeros((na, na))
     ne = len(cc.etype)
-    return LinearPath(act=act, n_axial=na, decoupled=True, phi=zn, g0=z2, g1=z2.copy(), a=zn,
+    return LinearPath(act=act, n_axial=na, decoupled=True, phi=zn, g0=z2, g1=z2.copy(),
+                      cst=np.zeros(na), a=zn,
                       b0=z2.copy(), b1=z2.copy(), gam=zn, phi_k=zn[None], gam_a=zn[None],
                       gam_b=zn[None], w_k=np.zeros((1, na)), check_every=1,
                       trust=np.array([0.0, -1.0, -1.0]), y_ref=np.zeros(cc.n_state),

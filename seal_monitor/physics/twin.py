@@ -15,7 +15,7 @@ import numpy as np
 
 from . import engine as E
 from .chain import ChainModel, CompiledChain, compile_chain
-from .linear import active_states, build_linear_path, disabled_path
+from .linear import active_states, build_linear_paths, disabled_path, pack_paths
 
 DEFAULT_METHOD = "rodas4"
 
@@ -210,7 +210,7 @@ class StreamingTwin:
         self._lin_er = np.zeros(2 * self.cc.n_state)
         self._lin_ref: tuple[np.ndarray, np.ndarray] | None = None
         self._lin_paths: dict[float, tuple] = {}
-        self._lin_off = disabled_path(self.cc, use_angle).pack()
+        self._lin_off = pack_paths([disabled_path(self.cc, use_angle)])
         self._wf, self._wi = workspace(self.cc.n_state, len(self.cc.etype))
         self._arange = np.arange(1024, dtype=float)
 
@@ -235,17 +235,18 @@ class StreamingTwin:
             self._lin_paths = {}
 
     def _lin_path(self, dt: float) -> tuple:
-        """The fast path about the last initialisation's equilibrium for this sample period
-        (built once per equilibrium and period: a pure function of both)."""
+        """The fast paths about the last initialisation's equilibrium for this sample period,
+        packed (built once per equilibrium and period: a pure function of both): the
+        equilibrium's own modes and the friction elements' slip modes (linear.py)."""
         if not self.linear_fast_path or self._lin_ref is None:
             return self._lin_off
         p = self._lin_paths.get(dt)
         if p is None:
             try:
-                lp = build_linear_path(self.cc, self._lin_ref[0], self._lin_ref[1],
-                                       self.use_angle, dt, self.fast_path_tol_m,
-                                       self.fast_path_check_every(dt))
-                p = lp.pack() if lp.on else self._lin_off
+                paths = build_linear_paths(self.cc, self._lin_ref[0], self._lin_ref[1],
+                                           self.use_angle, dt, self.fast_path_tol_m,
+                                           self.fast_path_check_every(dt))
+                p = pack_paths(paths) if paths[0].on else self._lin_off
             except (ValueError, np.linalg.LinAlgError):
                 p = self._lin_off
             if len(self._lin_paths) > 8:
@@ -310,11 +311,11 @@ class StreamingTwin:
         st0 = self.stats.copy()
         status, done = E.STATUS_OK, 0
         if n > 0:
-            lf, li, ldims = self._lin_path(dt)
+            lf, li, ldims, ltab = self._lin_path(dt)
             status, done = E.advance_samples(
                 self.y, self.modes, self.hstate, dt, z, a, self.atol, self.rtol, 200000,
                 self.stats, self._mf, self._mi, self._mdims, self.use_angle, self._ocfg, lf, li,
-                ldims, self._lin_er, self._lin_flag, self._tf, self._wf, self._wi,
+                ldims, ltab, self._lin_er, self._lin_flag, self._tf, self._wf, self._wi,
                 (gap_ax, gap_min, lift, cf, rz, ic),
             )
             if status == E.STATUS_BAD_INPUT:
