@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import array
+import gc
 import json
 import math
 import os
@@ -104,6 +105,8 @@ def publisher(cfg: dict) -> int:
     pub_z = node.create_publisher(Waveform, f"{ns}/rotor/axial_displacement", qos)
     pub_a = node.create_publisher(Waveform, f"{ns}/rotor/angle", qos) if angle else None
     pubs = [p for p in (pub_z, pub_a) if p is not None]
+    gc.collect()
+    gc.freeze()  # no full-collection pauses in the paced loop (as the node does)
     deadline = time.monotonic() + float(cfg["timeout_s"])
     while not all(p.get_subscription_count() >= 1 for p in pubs):
         if time.monotonic() > deadline:
@@ -405,6 +408,8 @@ def run_case(name: str, case: Case, blocks: int, warmup: int, env: dict[str, str
         mnode.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 100)
         executor = SingleThreadedExecutor()
         executor.add_node(mnode)
+        gc.collect()
+        gc.freeze()  # no full-collection pauses while receiving (as the node does)
 
         def spin_until(cond, timeout: float) -> bool:
             end = time.monotonic() + timeout

@@ -16,6 +16,7 @@ older than ``max_latency_s`` are shed (counted, diagnosed, the twin re-initialis
 from __future__ import annotations
 
 import array
+import gc
 import math
 import os
 import re
@@ -651,6 +652,16 @@ def _startup_message(exc: BaseException) -> str:
     return text
 
 
+def _freeze_startup_objects() -> None:
+    """Move everything start-up created (rclpy, numpy, scipy, the compiled engine, the film
+    model: some 10^5 objects) out of the cyclic garbage collector's reach (``gc.freeze``):
+    a full collection then looks at what the node allocates while it runs, instead of
+    pausing the executor for ~15-20 ms (measured here) whenever one comes due, a pause that
+    lands on whichever block is being processed."""
+    gc.collect()
+    gc.freeze()
+
+
 def main(ros_args: list[str] | None = None) -> int:
     """Run the node until SIGINT/SIGTERM; writes the state file and exits 0. A bad
     configuration is reported in one line on stderr with exit status 2; a signal during
@@ -701,6 +712,7 @@ def _run(ros_args: list[str], stop: list[int], starting: list[bool],
     starting[0] = False
     executor = SingleThreadedExecutor()
     executor.add_node(node)
+    _freeze_startup_objects()
     while not stop and rclpy.ok():
         try:
             executor.spin_once(timeout_sec=0.1)
