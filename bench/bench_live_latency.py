@@ -155,6 +155,21 @@ def publisher(cfg: dict) -> int:
 
 
 # ------------------------------------------------------------------------------ helpers
+def sleeper(out: str) -> int:
+    """The machine's own latency floor, in a process of its own: sleep 1 ms again and again
+    until SIGTERM/SIGINT and record how late each wake-up was; written to ``out`` (npz)."""
+    late: list[float] = []
+    stop: list[int] = []
+    signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
+    signal.signal(signal.SIGINT, lambda *_: stop.append(1))
+    while not stop:
+        t = time.monotonic()
+        time.sleep(0.001)
+        late.append(time.monotonic() - t - 0.001)
+    np.savez(out, late=np.array(late))
+    return 0
+
+
 def proc_cpu_s(pid: int) -> float:
     """utime + stime of a process (all its threads) [s] from /proc."""
     fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
@@ -235,6 +250,7 @@ class Result:
     pub_late_5ms: int = 0
     spikes_near_late: int = 0
     pub_cpu_pct: float = math.nan
+    sleep_late: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
     published: int = 0
     published_angle: int = 0
     answered_blocks: int = 0
@@ -329,6 +345,7 @@ def run_case(name: str, case: Case, blocks: int, warmup: int, env: dict[str, str
     node_log = cdir / "node.log"
     pub_log = cdir / "publisher.log"
     pub_out = cdir / "publisher.npz"
+    sleep_out = cdir / "sleeper.npz"
 
     # per-block records, indexed by block number (from the stamp)
     t_cb = np.full(blocks, math.nan)
@@ -393,7 +410,7 @@ def run_case(name: str, case: Case, blocks: int, warmup: int, env: dict[str, str
            "amp_m": case.amp_m, "out": str(pub_out), "timeout_s": 60.0}
     pub_cmd = [sys.executable, str(Path(__file__).resolve()), "--publisher", json.dumps(cfg)]
 
-    node_proc = pub_proc = None
+    node_proc = pub_proc = sleep_proc = None
     node_f = pub_f = None
     mnode = executor = None
     try:
@@ -428,6 +445,9 @@ def run_case(name: str, case: Case, blocks: int, warmup: int, env: dict[str, str
         res.notes.append(f"node up (seal/gap matched) {time.monotonic() - t_launch:.1f} s "
                          "after launch")
         pub_f = pub_log.open("w")
+        sleep_proc = subprocess.Popen(
+            [sys.executable, str(Path(__file__).resolve()), "--sleeper", str(sleep_out)],
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, stdin=subprocess.DEVNULL)
         pub_proc = subprocess.Popen(child_cmd(pub_cmd), env=env, stdout=pub_f,
                                     stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                                     cwd=str(C.REPO))
@@ -463,6 +483,9 @@ def run_case(name: str, case: Case, blocks: int, warmup: int, env: dict[str, str
                      proc_runq_wait_s(node_proc.pid))
         if pub_proc.wait(timeout=60) != 0:
             raise RuntimeError(f"publisher failed ({pub_proc.returncode}):\n{tail(pub_log)}")
+        stop_proc(sleep_proc, signal.SIGTERM, timeout=10)
+        if sleep_out.exists():
+            res.sleep_late = np.load(sleep_out)["late"]
         # final accounting: a /diagnostics message that has seen every published sample
         pub = np.load(pub_out)
         n_pub = blocks * C.BLOCK
@@ -535,6 +558,8 @@ def run_case(name: str, case: Case, blocks: int, warmup: int, env: dict[str, str
     finally:
         if pub_proc is not None and pub_proc.poll() is None:
             stop_proc(pub_proc, timeout=10)
+        if sleep_proc is not None and sleep_proc.poll() is None:
+            stop_proc(sleep_proc, signal.SIGTERM, timeout=10)
         if mnode is not None:
             if executor is not None:
                 executor.shutdown(timeout_sec=1.0)
@@ -635,6 +660,13 @@ def report(results: list[Result]) -> None:
                          "/diagnostics periods")
         if r.twin_message:
             extra.append(f"last twin status during the stream: {r.twin_message}")
+        if r.sleep_late.size:
+            sl = r.sleep_late
+            extra.append(
+                f"machine floor (a 1 ms sleep in a process of its own, {sl.size:,} times): "
+                f"late p50 / p99 / p99.9 / max {ms(pct(sl, 50))} / {ms(pct(sl, 99))} / "
+                f"{ms(pct(sl, 99.9))} / {ms(float(sl.max()))} ms, > 10 ms "
+                f"{int((sl > 0.010).sum())} times")
         print(f"  {r.name}: " + "; ".join(r.notes + extra))
 
 
@@ -656,9 +688,12 @@ def main(argv: list[str] | None = None) -> list[Result]:
                     help="print progress this often (default: every 60 s for runs over 2 min)")
     ap.add_argument("--keep", action="store_true", help="keep the logs' temporary folder")
     ap.add_argument("--publisher", help=argparse.SUPPRESS)  # the publisher process
+    ap.add_argument("--sleeper", help=argparse.SUPPRESS)  # the machine's latency floor
     args = ap.parse_args(argv)
     if args.publisher:
         sys.exit(publisher(json.loads(args.publisher)))
+    if args.sleeper:
+        sys.exit(sleeper(args.sleeper))
     names: list[str] = []
     for item in (x.strip() for x in args.cases.split(",")):
         if not item:
