@@ -1560,10 +1560,12 @@ class SealMonitor:
         if _is_time(now_s):
             self._meas_hint = max(self._meas_hint, float(now_s))
             t = float(now_s)
-            if self._last_t is not None and any(not q.reject and not q.shed
-                                                for q in self._queue):
+            if any(not q.reject and not q.shed for q in self._queue):
                 # blocks still queued: the alarms' time is where processing is (they move
-                # on with the samples), so an event of a queued block keeps its own stamp
+                # on with the samples), so an event of a queued block keeps its own stamp;
+                # with nothing processed since the (re)initialisation it waits for them
+                if self._last_t is None:
+                    return ev
                 t = min(t, self._last_t)
             ev += self.alarms.tick(t)
         return ev

@@ -388,6 +388,22 @@ def test_injected_model_fault_reinitialises_and_keeps_running(n370):
     accounted(m)
 
 
+def test_a_timer_tick_before_a_backlog_is_processed_keeps_its_events_stamps(n370):
+    """Twelve blocks queued before the first is processed (a loaded machine, a node just
+    started) and the node's timer ticking at the newest arrival: the model fault in the
+    fifth block is still stamped at its own sample, as offline."""
+    m = mon(n370, use_angle=False)
+    m.inject_model_fault_at_s = [T0 + 0.2]
+    clock = 50.0
+    for i in range(0, 12000, 1000):
+        m.push_axial(*blk(i, 1000), clock_s=clock, defer=True)
+    ev = m.tick(m.measurement_now(clock + 0.01), clock_s=clock + 0.01)  # before processing
+    outs = m.process()
+    raised = [e for e in events(outs, m) if e[:2] == ("MODEL_FAULT.DANGER", "RAISED")]
+    assert raised == [("MODEL_FAULT.DANGER", "RAISED", 0.2)], (ev, raised)
+    assert sum(int(np.isnan(o.gap_m).sum()) for o in outs) == 1
+
+
 def test_engine_exception_and_non_finite_output_are_model_faults(n370, monkeypatch):
     m = mon(n370, use_angle=False)
     run_axial(m, 0, 2000)

@@ -91,6 +91,9 @@ def test_injected_model_fault_live(faulty):
     assert drv.spin_until(lambda: "MODEL_FAULT.DANGER" in {a.alarm_id for a in drv.alarms[NSF]},
                           10.0)
     mf = [a for a in drv.alarms[NSF] if a.alarm_id == "MODEL_FAULT.DANGER" and a.active][0]
+    # stamped at the sample of the injection, however far processing lags behind the
+    # arrivals (on a loaded machine all twelve blocks may be queued before the first is done)
+    assert f"could not advance at t={T0 + 0.2:.6f} s" in mf.text
     assert T0 + 0.15 <= stamp_s(mf.header.stamp) <= T0 + 0.2 + 1e-6
     g = [np.frombuffer(m.gap_m, np.float64) for m in drv.gaps[NSF]]
     assert sum(int(np.isnan(x).sum()) for x in g) == 1  # one sample not predicted
