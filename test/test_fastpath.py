@@ -177,7 +177,7 @@ def test_friction_sticks_on_the_fast_path_and_slips_on_its_slip_paths():
     assert rs.events > 4  # it slips both ways, and sticks again at each reversal
     assert n_events.sum() == rs.events
     assert not np.any(n_events[on_fast])  # no switch was handled on a fast path
-    assert on_fast.mean() > 0.9  # stuck and slipping alike
+    assert on_fast.mean() > 0.95  # stuck and slipping alike
     assert tw.stats[6] <= 3 * n_events.sum()  # hand-overs near the switches only
     assert np.max(np.abs(np.array(gap) - rs.ring_z_m[:, 0])) < 4 * FAST_PATH_TOL_M
 

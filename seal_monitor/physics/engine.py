@@ -996,14 +996,18 @@ def _tilt_in_use(y, a_next, nr, eq0, etype):
 
 @njit(cache=True, _nrt=False, error_model="numpy", inline="always")
 def _lin_margins_ok(y, yprev, sz, sa, dt, use_tilt, nr, et, ei, ep, eq, gap_elem, gap_kind,
-                    l_gref, l_nom):
+                    l_gref, l_nom, ering):
     """The path's contact / friction modes (and no asperity contact) hold with a margin over
     the interval: the switching functions stay at least a quarter of their value at the
     linearisation point plus their rate times dt away from zero. A slipping friction element
     (whose switching function, the relative velocity in the slip direction, is zero there)
     must keep slipping at the start (yprev, the state at the start of the interval; y itself
     before the step) and at the end, with the end value at least its change over the
-    interval: the velocity has not halved in one sample, so it did not pass through zero."""
+    interval: the velocity has not halved in one sample, so it did not pass through zero.
+    Stuck friction: R - |f| must stay above twice the slider force error of the path's
+    current error estimate (ering [m], the largest ring position error; at most a quarter
+    of g_ref, the budget's), plus the rate term unless |f| is receding from R at both ends
+    of the interval."""
     ne = et.shape[0]
     for e in range(ne):
         t = et[e]
@@ -1021,8 +1025,16 @@ def _lin_margins_ok(y, yprev, sz, sa, dt, use_tilt, nr, et, ei, ep, eq, gap_elem
             if not (p >= 0.25 * abs(l_gref[e]) + abs(cd) * dt):  # (False for NaN)
                 return False
         elif l_nom[e] == 0:
-            g = ep[e, P_R] - abs(ep[e, P_KB] * (c - y[eq[e]]))
-            if not (g >= 0.25 * abs(l_gref[e]) + ep[e, P_KB] * abs(cd) * dt):
+            kb = ep[e, P_KB]
+            f = kb * (c - y[eq[e]])
+            g = ep[e, P_R] - abs(f)
+            need = min(0.25 * abs(l_gref[e]), 4.0 * kb * ering)
+            zpa, vpa, _, _ = _kin(yprev, nr, k, sz, 0.0)
+            zpb, vpb, _, _ = _kin(yprev, nr, k + 1, sz, 0.0)
+            fp = kb * (zpa - zpb - yprev[eq[e]])
+            if not (f * cd < 0.0 and fp * (vpa - vpb) < 0.0):
+                need += kb * abs(cd) * dt  # not receding from the slip surface
+            if not (g >= need and g >= 0.0):  # (False for NaN)
                 return False
         else:
             _, vpa, _, _ = _kin(yprev, nr, k, sz, 0.0)
@@ -1095,7 +1107,7 @@ def _lin_sample(y, modes, dt, zk, ak, sz, sa, use_tilt, tilt, mdl, gap_elem, gap
     if entering:
         flag[0] = 0
         lin_ok = _lin_margins_ok(y, y, sz, sa, dt, ev_tilt, nr, et, ei, ep, eq, gap_elem,
-                                 gap_kind, l_gref, l_nom)
+                                 gap_kind, l_gref, l_nom, 0.0)
     stepped = False
     if lin_ok:
         for j in range(n):
@@ -1135,8 +1147,11 @@ def _lin_sample(y, modes, dt, zk, ak, sz, sa, use_tilt, tilt, mdl, gap_elem, gap
             y[0] = zk
             y[1] = ak
             stepped = True
+            ering = 0.0  # the error estimate's largest ring position error (act: rings first)
+            for i in range(nr):
+                ering = max(ering, abs(e_est[i]))
             if not _lin_margins_ok(y, ysave, sz, sa, dt, ev_tilt, nr, et, ei, ep, eq, gap_elem,
-                                   gap_kind, l_gref, l_nom):
+                                   gap_kind, l_gref, l_nom, ering):
                 lin_ok = False
                 continue
             cnt += 1

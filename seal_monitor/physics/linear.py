@@ -25,8 +25,9 @@ Validity is checked every sample, in the compiled loop (``engine._lin_sample``):
 
 - the contact and friction elements must stay in the path's modes, with their switching
   functions at least a quarter of their equilibrium value plus their rate times a sample
-  period away from zero (stuck friction: R - |f| at least twice the force error the budget
-  allows plus its rate times a period; slipping friction: the relative velocity must keep
+  period away from zero (stuck friction: R - |f| at least twice the slider force error of
+  the path's current error estimate, never more than the budget allows, plus its rate times
+  a period unless |f| is receding from R; slipping friction: the relative velocity must keep
   its sign and not halve within a sample), and the faces must stay clear of asperity
   contact the same way;
 - the running first-order estimate of the linear path's own error, driven by the residual the
