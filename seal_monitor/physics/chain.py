@@ -157,7 +157,8 @@ class ChainModel:
 
 @dataclass
 class FilmTable:
-    """Cubic Hermite tables in x = ln h of ln F_s, ln (K_inf - K_s), ln tau."""
+    """Cubic Hermite tables in x = ln h of ln F_s, ln (K_inf - K_s), ln tau (the engine
+    interpolates the quantities themselves: see engine_film_rows)."""
 
     x0: float
     dx: float
@@ -208,6 +209,71 @@ def build_film_table(
             "C0 < 0 there: the grooves pump energy in); the engine uses K_inf >= 1.05 K_s and "
             "C0 >= 1e-6 s x K_s there")
     return FilmTable(float(x[0]), float(x[1] - x[0]), y, dy, notes)
+
+
+#: The engine's film tables are this many times finer than the film tables they come from.
+ENGINE_TABLE_REFINE = 2
+#: A film quantity is interpolated by the engine directly (not as its logarithm) where that
+#: stays within this relative difference of the logarithmic table everywhere on the grid.
+ENGINE_TABLE_RTOL = 1e-6
+
+
+def _hermite_in(x0: float, dx: float, v: np.ndarray, dv: np.ndarray, x: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """Cubic Hermite value and d/dx of the rows v (dv: d/dx at the nodes) at x within the
+    grid (the engine's form: engine._film3)."""
+    n = v.shape[-1]
+    u = (x - x0) / dx
+    i = np.clip(np.floor(u).astype(np.int64), 0, n - 2)
+    t = np.clip(u - i, 0.0, 1.0)
+    t2 = t * t
+    t3 = t2 * t
+    a, b, ma, mb = v[..., i], v[..., i + 1], dv[..., i], dv[..., i + 1]
+    val = a + (3 * t2 - 2 * t3) * (b - a) + (t3 - 2 * t2 + t) * dx * ma + (t3 - t2) * dx * mb
+    der = ((6 * t - 6 * t2) * (b - a) / dx + (3 * t2 - 4 * t + 1) * ma
+           + (3 * t2 - 2 * t) * mb)
+    return val, der
+
+
+def engine_film_rows(tb: FilmTable) -> tuple[float, float, np.ndarray, np.ndarray, int]:
+    """The engine's form of a film table (engine._film3): (x0, dx, values, slopes, log
+    rows) on a grid ENGINE_TABLE_REFINE times finer, with the node values and x = ln h
+    derivatives of F_s, K_inf - K_s and 1/tau taken from the logarithmic table.
+
+    Rows are the quantities themselves, interpolated by cubic Hermite in x without an
+    exponential per evaluation, where that stays within ENGINE_TABLE_RTOL of the exponential
+    of the logarithmic table on the whole grid (checked between the nodes); otherwise (near
+    the kinks of the passivity floor, see _passive) the row holds the logarithm (ln F_s,
+    ln dK, -ln tau), which on the finer grid is the same function as the logarithmic table
+    (cubic Hermite reproduces its cubics). Bit r of the returned mask: row r is logarithmic.
+    Beyond the end nodes every row continues as the power law through the end node with
+    its slope, as the logarithmic table does."""
+    k = ENGINE_TABLE_REFINE
+    n = tb.y.shape[1]
+    m = k * (n - 1) + 1
+    dxf = tb.dx / k
+    xf = tb.x0 + dxf * np.arange(m)
+    sgn = np.array([1.0, 1.0, -1.0])[:, None]  # row 2: ln(1/tau) = -ln tau
+    lv, ldv = _hermite_in(tb.x0, tb.dx, sgn * tb.y, sgn * tb.dy, xf)
+    # the nodes: exactly the logarithmic table's values and slopes where they coincide
+    lv[:, ::k] = sgn * tb.y
+    ldv[:, ::k] = sgn * tb.dy
+    q = np.exp(lv)
+    dq = q * ldv
+    # check between the nodes
+    xs = (xf[:-1, None] + dxf * np.linspace(0.0, 1.0, 9)[None, 1:-1]).ravel()
+    ref = np.exp(_hermite_in(xf[0], dxf, lv, ldv, xs)[0])
+    dirv = _hermite_in(xf[0], dxf, q, dq, xs)[0]
+    rel = np.max(np.abs(dirv / ref - 1.0), axis=1)
+    mask = 0
+    vals = q.copy()
+    slopes = dq.copy()
+    for r in range(3):
+        if not rel[r] <= ENGINE_TABLE_RTOL:
+            mask |= 1 << r
+            vals[r] = lv[r]
+            slopes[r] = ldv[r]
+    return float(xf[0]), float(dxf), vals, slopes, mask
 
 
 def _passive(ks: np.ndarray, kinf: np.ndarray, c0: np.ndarray
@@ -419,18 +485,22 @@ def compile_chain(model: ChainModel, gap_tol_m: float = 1e-10) -> CompiledChain:
     p_force = np.array([static[i + 1] - static[i] for i in range(nr)], float)
     p_moment = np.zeros(nr)
     nt = max(len(tables), 1)
-    nx = max((t.y.shape[1] for t in tables), default=2)
+    # the engine's form (engine_film_rows): tab_n[i] nodes, then column tab_n[i] of row 0
+    # holds the mask of the rows that are logarithms
+    rows = [engine_film_rows(tb) for tb in tables]
+    nx = max((r[2].shape[1] + 1 for r in rows), default=3)
     tab_y = np.zeros((nt, 3, nx))
     tab_dy = np.zeros((nt, 3, nx))
     tab_x0 = np.zeros(nt)
     tab_dx = np.ones(nt)
     tab_n = np.full(nt, 2, dtype=np.int64)
-    for i, tb in enumerate(tables):
-        m = tb.y.shape[1]
-        tab_y[i, :, :m] = tb.y
-        tab_dy[i, :, :m] = tb.dy
-        tab_x0[i] = tb.x0
-        tab_dx[i] = tb.dx
+    for i, (x0, dxf, vals, slopes, mask) in enumerate(rows):
+        m = vals.shape[1]
+        tab_y[i, :, :m] = vals
+        tab_dy[i, :, :m] = slopes
+        tab_y[i, 0, m] = float(mask)
+        tab_x0[i] = x0
+        tab_dx[i] = dxf
         tab_n[i] = m
     cc = CompiledChain(
         model=model,

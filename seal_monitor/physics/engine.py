@@ -120,50 +120,95 @@ STATUS_BAD_INPUT = 4  # a non-finite input sample: nothing advanced
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _table_eval(tab_y, tab_dy, it, x0, dx, n, q, x):
-    """Cubic Hermite in x = ln h of quantity q of table it; returns (y, dy/dx). Linear beyond
-    the ends. (Indexes the 3-D table arrays directly: no array views in the hot loop.)"""
+def _film3(tab_y, tab_dy, it, x0, dx, n, h, want_d):
+    """F_s, dF_s/dh, K_inf - K_s, its derivative, 1/tau and d(1/tau)/dh at gap h from film
+    table it (the derivatives only if want_d, else 0).
+
+    Rows 0-2 of the table hold the three quantities' values and x = ln h derivatives at the
+    nodes x0 + i dx, i < n (chain.engine_film_rows); tab_y[it, 0, n] is the mask of the rows
+    that hold logarithms instead (bit r). Between the nodes: the cubic Hermite interpolant
+    in x, one basis for the three rows (and the exponential of it for a logarithmic row);
+    beyond the end nodes the power law through the end node with its slope."""
+    x = np.log(h)
     u = (x - x0) / dx
-    if u <= 0.0:
-        return tab_y[it, q, 0] + tab_dy[it, q, 0] * (x - x0), tab_dy[it, q, 0]
-    if u >= n - 1:
-        xe = x0 + (n - 1) * dx
-        return tab_y[it, q, n - 1] + tab_dy[it, q, n - 1] * (x - xe), tab_dy[it, q, n - 1]
+    lg = int(tab_y[it, 0, n])
+    if u <= 0.0 or u >= n - 1:
+        j = 0 if u <= 0.0 else n - 1
+        xe = x0 + j * dx
+        r0 = 0.0
+        r1 = 0.0
+        r2 = 0.0
+        v0 = 0.0
+        v1 = 0.0
+        v2 = 0.0
+        for r in range(3):
+            if lg & (1 << r):
+                sl = tab_dy[it, r, j]
+                v = np.exp(tab_y[it, r, j] + sl * (x - xe))
+            else:
+                sl = tab_dy[it, r, j] / tab_y[it, r, j]
+                v = tab_y[it, r, j] * np.exp(sl * (x - xe))
+            if r == 0:
+                v0 = v
+                r0 = sl
+            elif r == 1:
+                v1 = v
+                r1 = sl
+            else:
+                v2 = v
+                r2 = sl
+        if not want_d:
+            return v0, 0.0, v1, 0.0, v2, 0.0
+        return v0, v0 * r0 / h, v1, v1 * r1 / h, v2, v2 * r2 / h
     i = int(u)
     if i > n - 2:
         i = n - 2
     t = u - i
-    y0 = tab_y[it, q, i]
-    y1 = tab_y[it, q, i + 1]
-    m0 = tab_dy[it, q, i] * dx
-    m1 = tab_dy[it, q, i + 1] * dx
     t2 = t * t
     t3 = t2 * t
-    h00 = 2 * t3 - 3 * t2 + 1
-    h10 = t3 - 2 * t2 + t
-    h01 = -2 * t3 + 3 * t2
-    h11 = t3 - t2
-    val = h00 * y0 + h10 * m0 + h01 * y1 + h11 * m1
-    d00 = 6 * t2 - 6 * t
-    d10 = 3 * t2 - 4 * t + 1
-    d01 = -6 * t2 + 6 * t
-    d11 = 3 * t2 - 2 * t
-    der = (d00 * y0 + d10 * m0 + d01 * y1 + d11 * m1) / dx
-    return val, der
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def _film3(tab_y, tab_dy, it, x0, dx, n, h):
-    """F_s, dF_s/dh, K_inf - K_s, its derivative, tau and dtau/dh at gap h from film table it
-    (exp of the tabulated logarithms)."""
-    x = np.log(h)
-    l0, d0 = _table_eval(tab_y, tab_dy, it, x0, dx, n, 0, x)
-    l1, d1 = _table_eval(tab_y, tab_dy, it, x0, dx, n, 1, x)
-    l2, d2 = _table_eval(tab_y, tab_dy, it, x0, dx, n, 2, x)
-    v0 = np.exp(l0)
-    v1 = np.exp(l1)
-    v2 = np.exp(l2)
-    return v0, v0 * d0 / h, v1, v1 * d1 / h, v2, v2 * d2 / h
+    h01 = 3.0 * t2 - 2.0 * t3  # h00 = 1 - h01
+    h10 = (t3 - 2.0 * t2 + t) * dx
+    h11 = (t3 - t2) * dx
+    a0 = tab_y[it, 0, i]
+    a1 = tab_y[it, 1, i]
+    a2 = tab_y[it, 2, i]
+    b0 = tab_y[it, 0, i + 1]
+    b1 = tab_y[it, 1, i + 1]
+    b2 = tab_y[it, 2, i + 1]
+    m00 = tab_dy[it, 0, i]
+    m01 = tab_dy[it, 0, i + 1]
+    m10 = tab_dy[it, 1, i]
+    m11 = tab_dy[it, 1, i + 1]
+    m20 = tab_dy[it, 2, i]
+    m21 = tab_dy[it, 2, i + 1]
+    v0 = a0 + h01 * (b0 - a0) + h10 * m00 + h11 * m01
+    v1 = a1 + h01 * (b1 - a1) + h10 * m10 + h11 * m11
+    v2 = a2 + h01 * (b2 - a2) + h10 * m20 + h11 * m21
+    if lg != 0:
+        if lg & 1:
+            v0 = np.exp(v0)
+        if lg & 2:
+            v1 = np.exp(v1)
+        if lg & 4:
+            v2 = np.exp(v2)
+    if not want_d:
+        return v0, 0.0, v1, 0.0, v2, 0.0
+    # d/dh = (d/dx) / h
+    ih = 1.0 / h
+    d01 = (6.0 * t - 6.0 * t2) * ih / dx
+    d10 = (3.0 * t2 - 4.0 * t + 1.0) * ih
+    d11 = (3.0 * t2 - 2.0 * t) * ih
+    g0 = d01 * (b0 - a0) + d10 * m00 + d11 * m01
+    g1 = d01 * (b1 - a1) + d10 * m10 + d11 * m11
+    g2 = d01 * (b2 - a2) + d10 * m20 + d11 * m21
+    if lg != 0:
+        if lg & 1:
+            g0 *= v0
+        if lg & 2:
+            g1 *= v1
+        if lg & 4:
+            g2 *= v2
+    return v0, g0, v1, g1, v2, g2
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -241,6 +286,25 @@ def _kin(y, nr, b, slope_z, slope_a):
     return y[2 + i], y[2 + nr + i], y[2 + 2 * nr + i], y[2 + 3 * nr + i]
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _jadd(jac, ra, sa, rb, sb, ca, cb, d):
+    """An element's force (moment, state) partial d w.r.t. a relative coordinate whose
+    columns are ca (+1) and cb (-1) into rows ra, rb of the Jacobian, scaled by sa, sb
+    (a row or column < 0: none, the body is kinematic or fixed)."""
+    if ra >= 0:
+        v = sa * d
+        if ca >= 0:
+            jac[ra, ca] += v
+        if cb >= 0:
+            jac[ra, cb] -= v
+    if rb >= 0:
+        v = sb * d
+        if ca >= 0:
+            jac[rb, ca] += v
+        if cb >= 0:
+            jac[rb, cb] -= v
+
+
 @njit(cache=True, error_model="numpy")
 def _eval(
     y, slope_z, slope_a, modes, want_jac, dy, jac,
@@ -249,12 +313,21 @@ def _eval(
     tab_y, tab_dy, tab_x0, tab_dx, tab_n,
     use_tilt, elem_f, elem_m, lp, asp,
 ):
-    """eval_model with caller-supplied scratch lp (4 x 6) and asp (6): no allocation."""
+    """eval_model with caller-supplied scratch asp (6): no allocation (lp: unused).
+
+    The Jacobian is assembled element by element from its partials in the relative
+    coordinates (c, dc/dt, b, db/dt and the element's states). Without tilt only the rows
+    of the axial states (and of the element states) of jac are written (zeroed first); the
+    tilt rows keep what they held (eval_model zeroes the whole of jac)."""
     n = y.shape[0]
     for j in range(n):
         dy[j] = 0.0
     if want_jac:
-        for i in range(n):
+        r_hi = n if use_tilt else 2 + 2 * nr
+        for i in range(r_hi):
+            for j in range(n):
+                jac[i, j] = 0.0
+        for i in range(2 + 4 * nr, n):
             for j in range(n):
                 jac[i, j] = 0.0
     dy[0] = slope_z
@@ -269,7 +342,6 @@ def _eval(
             jac[2 + i, 2 + nr + i] = 1.0
             if use_tilt:
                 jac[2 + 2 * nr + i, 2 + 3 * nr + i] = 1.0
-    # local partials of (f, m, q0dot, q1dot) w.r.t. (c, cd, b, bd, q0, q1)
     ne = etype.shape[0]
     for e in range(ne):
         k = eiface[e]
@@ -279,37 +351,45 @@ def _eval(
         cd = va - vb
         b = aa - ab
         bd = wa - wb
+        # state indices of the two bodies (-1: kinematic or fixed) and the force / moment
+        # rows' scales (body k gets -f, body k + 1 gets +f)
+        iza, iva, iaa, iwa = _body_index(nr, k)
+        izb, ivb, iab, iwb = _body_index(nr, k + 1)
+        sfa = -1.0 / mass[k - 1] if k >= 1 else 0.0
+        sfb = 1.0 / mass[k] if k + 1 <= nr else 0.0
+        sma = 0.0
+        smb = 0.0
+        if use_tilt:
+            sma = -1.0 / inertia[k - 1] if k >= 1 else 0.0
+            smb = 1.0 / inertia[k] if k + 1 <= nr else 0.0
         f = 0.0
         m = 0.0
         qd0 = 0.0
         qd1 = 0.0
-        if want_jac:
-            for r_ in range(4):
-                for s_ in range(6):
-                    lp[r_, s_] = 0.0
         t = etype[e]
         q = eq0[e]
         if t == LINEAR:
             f = epar[e, P_S] + epar[e, P_K] * c + epar[e, P_D] * cd
             m = epar[e, P_KA] * b + epar[e, P_DA] * bd
             if want_jac:
-                lp[0, 0] = epar[e, P_K]
-                lp[0, 1] = epar[e, P_D]
-                lp[1, 2] = epar[e, P_KA]
-                lp[1, 3] = epar[e, P_DA]
+                _jadd(jac, iva, sfa, ivb, sfb, iza, izb, epar[e, P_K])
+                _jadd(jac, iva, sfa, ivb, sfb, iva, ivb, epar[e, P_D])
+                if use_tilt:
+                    _jadd(jac, iwa, sma, iwb, smb, iaa, iab, epar[e, P_KA])
+                    _jadd(jac, iwa, sma, iwb, smb, iwa, iwb, epar[e, P_DA])
         elif t == FRICTION:
             s = y[q]
             md = modes[e]
             if md == 0:
                 f = epar[e, P_KB] * (c - s)
                 if want_jac:
-                    lp[0, 0] = epar[e, P_KB]
-                    lp[0, 4] = -epar[e, P_KB]
+                    _jadd(jac, iva, sfa, ivb, sfb, iza, izb, epar[e, P_KB])
+                    _jadd(jac, iva, sfa, ivb, sfb, q, -1, -epar[e, P_KB])
             else:
                 f = md * epar[e, P_R]
                 qd0 = cd
                 if want_jac:
-                    lp[2, 1] = 1.0
+                    _jadd(jac, q, 1.0, -1, 0.0, iva, ivb, 1.0)
         elif t == CONTACT:
             if modes[e] == 1:
                 side = epar[e, P_SIDE]
@@ -317,140 +397,82 @@ def _eval(
                 pd = side * cd
                 f = side * p * (epar[e, P_KC] + epar[e, P_CHI] * pd)
                 if want_jac:
-                    lp[0, 0] = epar[e, P_KC] + epar[e, P_CHI] * pd
-                    lp[0, 1] = epar[e, P_CHI] * p
+                    _jadd(jac, iva, sfa, ivb, sfb, iza, izb, epar[e, P_KC] + epar[e, P_CHI] * pd)
+                    _jadd(jac, iva, sfa, ivb, sfb, iva, ivb, epar[e, P_CHI] * p)
         elif t == GAS_FILM:
             it = etab[e]
-            nt = tab_n[it]
             h = epar[e, P_H0] - c
             hf = epar[e, P_HFLOOR]
             hc = h if h > hf else hf
-            dh_dc = -1.0 if h > hf else 0.0
-            fs, dfs, dk, ddk, tau, dtau = _film3(tab_y, tab_dy, it, tab_x0[it], tab_dx[it],
-                                                 nt, hc)
+            fs, dfs, dk, ddk, rt, drt = _film3(tab_y, tab_dy, it, tab_x0[it], tab_dx[it],
+                                               tab_n[it], hc, want_jac)
             g = y[q]
             f = fs + g
-            qd0 = dk * cd - g / tau
-            if want_jac:
-                lp[0, 0] = dfs * dh_dc
-                lp[0, 4] = 1.0
-                lp[2, 0] = (ddk * cd + g / (tau * tau) * dtau) * dh_dc
-                lp[2, 1] = dk
-                lp[2, 4] = -1.0 / tau
+            qd0 = dk * cd - g * rt
             if use_tilt:
                 ga = y[q + 1]
                 m = epar[e, P_KAS] * b + ga
                 qd1 = epar[e, P_DKA] * bd - ga / epar[e, P_TAUA]
-                if want_jac:
-                    lp[1, 2] = epar[e, P_KAS]
-                    lp[1, 5] = 1.0
-                    lp[3, 3] = epar[e, P_DKA]
-                    lp[3, 5] = -1.0 / epar[e, P_TAUA]
             bt = b if use_tilt else 0.0
+            # partials: force and moment w.r.t. c and b (film and asperity contact)
+            f_c = -dfs if h > hf else 0.0
+            g_c = -(ddk * cd - g * drt) if h > hf else 0.0
+            f_b = 0.0
+            m_c = 0.0
+            m_b = epar[e, P_KAS]
             if _asperity(h, bt, epar[e, P_RO], epar[e, P_RI], epar[e, P_SIG], epar[e, P_KE], asp):
                 f += asp[0]
-                if want_jac:
-                    lp[0, 0] += -asp[2]
-                    if use_tilt:
-                        lp[0, 2] += asp[3]
+                f_c -= asp[2]
                 if use_tilt:
+                    f_b = asp[3]
                     m += asp[1]
-                    if want_jac:
-                        lp[1, 0] += -asp[4]
-                        lp[1, 2] += asp[5]
+                    m_c = -asp[4]
+                    m_b += asp[5]
+            if want_jac:
+                _jadd(jac, iva, sfa, ivb, sfb, iza, izb, f_c)
+                _jadd(jac, iva, sfa, ivb, sfb, q, -1, 1.0)
+                _jadd(jac, q, 1.0, -1, 0.0, iza, izb, g_c)
+                _jadd(jac, q, 1.0, -1, 0.0, iva, ivb, dk)
+                jac[q, q] -= rt
+                if use_tilt:
+                    if f_b != 0.0:
+                        _jadd(jac, iva, sfa, ivb, sfb, iaa, iab, f_b)
+                    if m_c != 0.0:
+                        _jadd(jac, iwa, sma, iwb, smb, iza, izb, m_c)
+                    _jadd(jac, iwa, sma, iwb, smb, iaa, iab, m_b)
+                    _jadd(jac, iwa, sma, iwb, smb, q + 1, -1, 1.0)
+                    _jadd(jac, q + 1, 1.0, -1, 0.0, iwa, iwb, epar[e, P_DKA])
+                    jac[q + 1, q + 1] -= 1.0 / epar[e, P_TAUA]
         elif t == LIQUID_FILM:
             href = epar[e, P_LHREF]
             h = href - c
             hmin = epar[e, P_LHMIN]
             hc = h if h > hmin else hmin
-            dh_dc = -1.0 if h > hmin else 0.0
             rk = (href / hc) ** epar[e, P_LNK]
             rd = (href / hc) ** epar[e, P_LND]
             fl = epar[e, P_S] * rk
             dl = epar[e, P_LDREF] * rd
             f = fl + dl * cd
             if want_jac:
-                dfl_dh = -epar[e, P_LNK] * fl / hc
-                ddl_dh = -epar[e, P_LND] * dl / hc
-                lp[0, 0] = (dfl_dh + ddl_dh * cd) * dh_dc
-                lp[0, 1] = dl
+                f_c = 0.0
+                if h > hmin:
+                    f_c = (epar[e, P_LNK] * fl + epar[e, P_LND] * dl * cd) / hc
+                _jadd(jac, iva, sfa, ivb, sfb, iza, izb, f_c)
+                _jadd(jac, iva, sfa, ivb, sfb, iva, ivb, dl)
         elem_f[e] = f
         elem_m[e] = m
-        # assemble forces: body k gets -f, body k+1 gets +f
-        iza, iva, iaa, iwa = _body_index(nr, k)
-        izb, ivb, iab, iwb = _body_index(nr, k + 1)
-        if k >= 1:
-            dy[iva] -= f / mass[k - 1]
+        if iva >= 0:
+            dy[iva] += sfa * f
             if use_tilt:
-                dy[iwa] -= m / inertia[k - 1]
-        if k + 1 <= nr:
-            dy[ivb] += f / mass[k]
+                dy[iwa] += sma * m
+        if ivb >= 0:
+            dy[ivb] += sfb * f
             if use_tilt:
-                dy[iwb] += m / inertia[k]
+                dy[iwb] += smb * m
         if q >= 0:
             dy[q] = qd0
             if t == GAS_FILM and use_tilt:
                 dy[q + 1] = qd1
-        if want_jac:
-            # local variable -> global state index and sign
-            # c = z_a - z_b ; cd = v_a - v_b ; b = a_a - a_b ; bd = w_a - w_b
-            for r_ in range(4):
-                # row target
-                if r_ == 0:
-                    tgt_a = iva if k >= 1 else -1
-                    tgt_b = ivb if k + 1 <= nr else -1
-                    sc_a = -1.0 / mass[k - 1] if k >= 1 else 0.0
-                    sc_b = 1.0 / mass[k] if k + 1 <= nr else 0.0
-                elif r_ == 1:
-                    if not use_tilt:
-                        continue
-                    tgt_a = iwa if k >= 1 else -1
-                    tgt_b = iwb if k + 1 <= nr else -1
-                    sc_a = -1.0 / inertia[k - 1] if k >= 1 else 0.0
-                    sc_b = 1.0 / inertia[k] if k + 1 <= nr else 0.0
-                elif r_ == 2:
-                    if q < 0:
-                        continue
-                    tgt_a = q
-                    tgt_b = -1
-                    sc_a = 1.0
-                    sc_b = 0.0
-                else:
-                    if q < 0 or t != GAS_FILM or not use_tilt:
-                        continue
-                    tgt_a = q + 1
-                    tgt_b = -1
-                    sc_a = 1.0
-                    sc_b = 0.0
-                for s_ in range(6):
-                    d = lp[r_, s_]
-                    if d == 0.0:
-                        continue
-                    # column(s) for this local variable
-                    if s_ == 0:
-                        ca, cb = iza, izb
-                    elif s_ == 1:
-                        ca, cb = iva, ivb
-                    elif s_ == 2:
-                        ca, cb = iaa, iab
-                    elif s_ == 3:
-                        ca, cb = iwa, iwb
-                    elif s_ == 4:
-                        ca, cb = q, -1
-                    else:
-                        ca, cb = q + 1, -1
-                    if s_ >= 4:
-                        sgn_b = 0.0
-                    else:
-                        sgn_b = -1.0
-                    for tgt, sc in ((tgt_a, sc_a), (tgt_b, sc_b)):
-                        if tgt < 0:
-                            continue
-                        if ca >= 0:
-                            jac[tgt, ca] += sc * d
-                        if cb >= 0 and sgn_b != 0.0:
-                            jac[tgt, cb] += sc * d * sgn_b
-
 
 
 # The same right-hand side, inlined where it is called (integrate_interval, _lin_sample): those
@@ -472,6 +494,11 @@ def eval_model(
     """
     lp = np.zeros((4, 6))
     asp = np.zeros(6)
+    if want_jac:
+        n = y.shape[0]
+        for i in range(n):
+            for j in range(n):
+                jac[i, j] = 0.0
     _eval(y, slope_z, slope_a, modes, want_jac, dy, jac, nr, mass, inertia, p_force, p_moment,
           etype, eiface, epar, eq0, etab, tab_y, tab_dy, tab_x0, tab_dx, tab_n, use_tilt,
           elem_f, elem_m, lp, asp)
