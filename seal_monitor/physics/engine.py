@@ -546,7 +546,8 @@ def _crossed(t, mode, g0, g1):
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _lu_factor(a, piv, n):
-    """In-place LU with partial pivoting of the leading n x n block of a."""
+    """In-place LU with partial pivoting of the leading n x n block of a; the diagonal
+    receives the reciprocals of U's pivots (for _lu_solve)."""
     for k in range(n):
         p = k
         mx = abs(a[k, k])
@@ -564,6 +565,7 @@ def _lu_factor(a, piv, n):
                 a[k, j] = a[p, j]
                 a[p, j] = tmp
         inv = 1.0 / a[k, k]
+        a[k, k] = inv
         for i in range(k + 1, n):
             a[i, k] *= inv
             lik = a[i, k]
@@ -574,25 +576,109 @@ def _lu_factor(a, piv, n):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _lu_solve(a, piv, b, r, n):
-    """Solve with the LU of the leading n x n block of a; row r of b (b[r, :n]) is the
+def _lu_solve(a, piv, x, n):
+    """Solve with the LU of the leading n x n block of a (from _lu_factor); x[:n] is the
     right-hand side and is overwritten."""
     for k in range(n):
         p = piv[k]
         if p != k:
-            tmp = b[r, k]
-            b[r, k] = b[r, p]
-            b[r, p] = tmp
+            tmp = x[k]
+            x[k] = x[p]
+            x[p] = tmp
     for i in range(n):
-        s = b[r, i]
+        s = x[i]
         for j in range(i):
-            s -= a[i, j] * b[r, j]
-        b[r, i] = s
+            s -= a[i, j] * x[j]
+        x[i] = s
     for i in range(n - 1, -1, -1):
-        s = b[r, i]
+        s = x[i]
         for j in range(i + 1, n):
-            s -= a[i, j] * b[r, j]
-        b[r, i] = s / a[i, i]
+            s -= a[i, j] * x[j]
+        x[i] = s * a[i, i]
+
+
+# The linear systems of a step, G K = b with G = I/(h gamma_1) - J over the integrated states,
+# are solved reduced by the positions: a ring's axial position z_i (tilt a_i) has the rate
+# v_i (w_i) and nothing else, so its row of G is g e_z - e_v (g = 1/(h gamma_1)) and
+# K_z = (b_z + K_v) / g exactly; the other rows R then read
+#   (g I - J_RR - J_RP / g) K_R = b_R + J_RP b_P / g
+# with J_RP / g added to the columns of the partner velocities: N370 axial 4 unknowns
+# instead of 7, with tilt 8 instead of 14. The integrated set act is, as
+# linear.active_states builds it, [z (nr), v (nr), element states, (a (nr), w (nr), tilt
+# element states)]; _red_split checks that and otherwise nothing is eliminated.
+@njit(cache=True, error_model="numpy", inline="always")
+def _red_split(act, na, nr):
+    """(rings eliminated per position block: nr or 0, act index of the tilt positions or -1,
+    reduced size)."""
+    if nr < 1 or na < 2 * nr:
+        return 0, -1, na
+    for i in range(nr):
+        if act[i] != 2 + i or act[nr + i] != 2 + nr + i:
+            return 0, -1, na
+    s2 = -1
+    for i in range(2 * nr, na - 2 * nr + 1):
+        if act[i] == 2 + 2 * nr:
+            s2 = i
+            break
+    if s2 >= 0:
+        for j in range(nr):
+            if act[s2 + j] != 2 + 2 * nr + j or act[s2 + nr + j] != 2 + 3 * nr + j:
+                s2 = -1
+                break
+    npos = 2 * nr if s2 >= 0 else nr
+    return nr, s2, na - npos
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _red_act(r, nrr, s2):
+    """Index into act of unknown r of the reduced system."""
+    if s2 >= 0 and r >= s2 - nrr:
+        return r + 2 * nrr
+    return r + nrr
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _red_pos(j, nrr, s2):
+    """(index into act of eliminated position j, reduced index of its velocity)."""
+    if j < nrr:
+        return j, j
+    return s2 + j - nrr, s2 - 2 * nrr + j
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _red_build(jac, act, nrr, s2, nred, g, ig, lu):
+    """The reduced matrix g I - J_RR - J_RP / g into lu[:nred, :nred] and J_RP / g into
+    lu[:nred, nred:nred + npos] (ig = 1 / g)."""
+    npos = 0 if nrr == 0 else (2 * nrr if s2 >= 0 else nrr)
+    for r in range(nred):
+        ar = act[_red_act(r, nrr, s2)]
+        for c in range(nred):
+            lu[r, c] = -jac[ar, act[_red_act(c, nrr, s2)]]
+        lu[r, r] += g
+        for j in range(npos):
+            pj, vj = _red_pos(j, nrr, s2)
+            w = jac[ar, act[pj]] * ig
+            lu[r, vj] -= w
+            lu[r, nred + j] = w
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _red_solve(lu, piv, kst, s, nrr, s2, nred, ig, tmp):
+    """Solve G K = b for row s of kst (b in, K out; indices into act) with the reduced
+    system's LU (tmp: scratch of nred)."""
+    npos = 0 if nrr == 0 else (2 * nrr if s2 >= 0 else nrr)
+    for r in range(nred):
+        acc = kst[s, _red_act(r, nrr, s2)]
+        for j in range(npos):
+            pj, _ = _red_pos(j, nrr, s2)
+            acc += lu[r, nred + j] * kst[s, pj]
+        tmp[r] = acc
+    _lu_solve(lu, piv, tmp, nred)
+    for j in range(npos):
+        pj, vj = _red_pos(j, nrr, s2)
+        kst[s, pj] = (kst[s, pj] + tmp[vj]) * ig
+    for r in range(nred):
+        kst[s, _red_act(r, nrr, s2)] = tmp[r]
 
 
 # Rosenbrock methods in the KPP form (Sandu et al. 1997): with G = I/(h gamma_1) - J,
@@ -686,6 +772,14 @@ def integrate_interval(y, modes, hstate, dt, sz, sa, atol, rtol, max_steps, stat
     carry_prop = ctl[2] > 0.0
     n = y.shape[0]
     ne = et.shape[0]
+    nrr, s2, nred = _red_split(act, na, nr)
+    # the states not integrated stay as they are over the interval: the stage, trial and
+    # end states are written at act[:na] and the driven coordinates only
+    for j in range(n):
+        work[j] = y[j]
+        ynew[j] = y[j]
+        ytry[j] = y[j]
+    g0_ok = False  # g0 holds the switching functions at y
     t = 0.0
     u0z = y[0]
     u0a = y[1]
@@ -736,20 +830,19 @@ def integrate_interval(y, modes, hstate, dt, sz, sa, atol, rtol, max_steps, stat
                       eq, etb, ty, tdy, tx0, tdx, tn, tilt, elem_f, elem_m, lp, asp)
             stats[3] += 1
             have = True
-        gi = 1.0 / (hc * rg[0])
+        # the reduced linear system (see _red_split) and its LU
+        ig = hc * rg[0]
+        gi = 1.0 / ig
+        _red_build(jac, act, nrr, s2, nred, gi, ig, lu)
         for i in range(na):
             ai = act[i]
-            for j in range(na):
-                lu[i, j] = -jac[ai, act[j]]
-            lu[i, i] += gi
             dfdt[i] = jac[ai, 0] * sz + jac[ai, 1] * sa
-        ok = _lu_factor(lu, piv, na)
+        ok = _lu_factor(lu, piv, nred)
         if ok:
+            ihc = 1.0 / hc
             from_f0 = True
             for s in range(ns):
                 if s > 0 and rnf[s] != 0.0:
-                    for j in range(n):
-                        work[j] = y[j]
                     al = 0.0
                     for l_ in range(s):
                         al += ra[s, l_] * rg[l_]
@@ -765,30 +858,24 @@ def integrate_interval(y, modes, hstate, dt, sz, sa, atol, rtol, max_steps, stat
                               et, ei, ep, eq, etb, ty, tdy, tx0, tdx, tn, tilt, elem_f, elem_m,
                               lp, asp)
                     from_f0 = False
+                hg = hc * rg[s]
                 for i in range(na):
                     acc = f0[act[i]] if from_f0 else fcn[act[i]]
                     for l_ in range(s):
-                        acc += rc[s, l_] / hc * kst[l_, i]
-                    kst[s, i] = acc + hc * rg[s] * dfdt[i]
-                _lu_solve(lu, piv, kst, s, na)
-            for j in range(n):
-                work[j] = y[j]
+                        acc += rc[s, l_] * ihc * kst[l_, i]
+                    kst[s, i] = acc + hg * dfdt[i]
+                _red_solve(lu, piv, kst, s, nrr, s2, nred, ig, err)
+            yout = ytry if locating else ynew
             for i in range(na):
                 acc = y[act[i]]
                 ea = 0.0
                 for s in range(ns):
                     acc += rm[s] * kst[s, i]
                     ea += re[s] * kst[s, i]
-                work[act[i]] = acc
+                yout[act[i]] = acc
                 err[i] = ea
-            work[0] = u0z + sz * (t + hc)
-            work[1] = u0a + sa * (t + hc)
-            if locating:
-                for j in range(n):
-                    ytry[j] = work[j]
-            else:
-                for j in range(n):
-                    ynew[j] = work[j]
+            yout[0] = u0z + sz * (t + hc)
+            yout[1] = u0a + sa * (t + hc)
         nsteps += 1
         stats[0] += 1
         if locating:
@@ -850,6 +937,7 @@ def integrate_interval(y, modes, hstate, dt, sz, sa, atol, rtol, max_steps, stat
                     for j in range(n):
                         y[j] = ynew[j]
                 have = False
+                g0_ok = False
                 locating = False
                 t += hi
                 stats[2] += 1
@@ -889,7 +977,9 @@ def integrate_interval(y, modes, hstate, dt, sz, sa, atol, rtol, max_steps, stat
                 return STATUS_STEP_UNDERFLOW
             continue
         # accepted: look for mode switches inside the step
-        switching(y, sz, modes, nr, et, ei, ep, eq, g0)
+        if not g0_ok:
+            switching(y, sz, modes, nr, et, ei, ep, eq, g0)
+            g0_ok = True
         switching(ynew, sz, modes, nr, et, ei, ep, eq, g1)
         first = -1
         thmin = 2.0
@@ -900,8 +990,12 @@ def integrate_interval(y, modes, hstate, dt, sz, sa, atol, rtol, max_steps, stat
                     thmin = th
                     first = e
         if first < 0:
-            for j in range(n):
-                y[j] = ynew[j]
+            for i in range(na):
+                y[act[i]] = ynew[act[i]]
+            y[0] = ynew[0]
+            y[1] = ynew[1]
+            for e in range(ne):
+                g0[e] = g1[e]
             have = False
             t += h
             enc = en if en > 1e-10 else 1e-10
