@@ -630,35 +630,36 @@ def _red_split(act, na, nr):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _red_act(r, nrr, s2):
-    """Index into act of unknown r of the reduced system."""
-    if s2 >= 0 and r >= s2 - nrr:
-        return r + 2 * nrr
-    return r + nrr
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def _red_pos(j, nrr, s2):
-    """(index into act of eliminated position j, reduced index of its velocity)."""
-    if j < nrr:
-        return j, j
-    return s2 + j - nrr, s2 - 2 * nrr + j
+def _red_segs(nrr, s2, nred):
+    """The reduced unknowns r < r1 are act[r + nrr], the others act[r + 2 nrr]; the
+    eliminated positions j < nrr are act[j] with the velocity of unknown j, the others
+    act[s2 + j - nrr] with that of unknown s2 - 2 nrr + j. Returns (r1, positions)."""
+    if nrr == 0:
+        return nred, 0
+    if s2 < 0:
+        return nred, nrr
+    return s2 - nrr, 2 * nrr
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _red_build(jac, act, nrr, s2, nred, g, ig, lu):
     """The reduced matrix g I - J_RR - J_RP / g into lu[:nred, :nred] and J_RP / g into
     lu[:nred, nred:nred + npos] (ig = 1 / g)."""
-    npos = 0 if nrr == 0 else (2 * nrr if s2 >= 0 else nrr)
+    r1, npos = _red_segs(nrr, s2, nred)
     for r in range(nred):
-        ar = act[_red_act(r, nrr, s2)]
-        for c in range(nred):
-            lu[r, c] = -jac[ar, act[_red_act(c, nrr, s2)]]
+        ar = act[r + nrr] if r < r1 else act[r + 2 * nrr]
+        for c in range(r1):
+            lu[r, c] = -jac[ar, act[c + nrr]]
+        for c in range(r1, nred):
+            lu[r, c] = -jac[ar, act[c + 2 * nrr]]
         lu[r, r] += g
-        for j in range(npos):
-            pj, vj = _red_pos(j, nrr, s2)
-            w = jac[ar, act[pj]] * ig
-            lu[r, vj] -= w
+        for j in range(nrr):
+            w = jac[ar, act[j]] * ig
+            lu[r, j] -= w
+            lu[r, nred + j] = w
+        for j in range(nrr, npos):
+            w = jac[ar, act[s2 + j - nrr]] * ig
+            lu[r, s2 - 2 * nrr + j] -= w
             lu[r, nred + j] = w
 
 
@@ -666,19 +667,23 @@ def _red_build(jac, act, nrr, s2, nred, g, ig, lu):
 def _red_solve(lu, piv, kst, s, nrr, s2, nred, ig, tmp):
     """Solve G K = b for row s of kst (b in, K out; indices into act) with the reduced
     system's LU (tmp: scratch of nred)."""
-    npos = 0 if nrr == 0 else (2 * nrr if s2 >= 0 else nrr)
+    r1, npos = _red_segs(nrr, s2, nred)
     for r in range(nred):
-        acc = kst[s, _red_act(r, nrr, s2)]
-        for j in range(npos):
-            pj, _ = _red_pos(j, nrr, s2)
-            acc += lu[r, nred + j] * kst[s, pj]
+        acc = kst[s, r + nrr] if r < r1 else kst[s, r + 2 * nrr]
+        for j in range(nrr):
+            acc += lu[r, nred + j] * kst[s, j]
+        for j in range(nrr, npos):
+            acc += lu[r, nred + j] * kst[s, s2 + j - nrr]
         tmp[r] = acc
     _lu_solve(lu, piv, tmp, nred)
-    for j in range(npos):
-        pj, vj = _red_pos(j, nrr, s2)
-        kst[s, pj] = (kst[s, pj] + tmp[vj]) * ig
-    for r in range(nred):
-        kst[s, _red_act(r, nrr, s2)] = tmp[r]
+    for j in range(nrr):
+        kst[s, j] = (kst[s, j] + tmp[j]) * ig
+    for j in range(nrr, npos):
+        kst[s, s2 + j - nrr] = (kst[s, s2 + j - nrr] + tmp[s2 - 2 * nrr + j]) * ig
+    for r in range(r1):
+        kst[s, r + nrr] = tmp[r]
+    for r in range(r1, nred):
+        kst[s, r + 2 * nrr] = tmp[r]
 
 
 # Rosenbrock methods in the KPP form (Sandu et al. 1997): with G = I/(h gamma_1) - J,
@@ -730,6 +735,14 @@ RODAS4 = _tableau(6, _R4A, _R4C, _R4A[6:10] + [1.0, 1.0], [0.0, 0.0, 0.0, 0.0, 0
                   [0.25, -0.1043, 0.1035, -0.0362, 0.0, 0.0], [True] * 6, 4.0)
 METHODS = {"rodas3": RODAS3, "ros4": ROS4, "rodas4": RODAS4}
 S_MAX = 6
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _root(x, elo):
+    """x ** (1 / elo) (two square roots for the 4th-order methods, not a pow)."""
+    if elo == 4.0:
+        return np.sqrt(np.sqrt(x))
+    return x ** (1.0 / elo)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -843,14 +856,19 @@ def integrate_interval(y, modes, hstate, dt, sz, sa, atol, rtol, max_steps, stat
             from_f0 = True
             for s in range(ns):
                 if s > 0 and rnf[s] != 0.0:
+                    # the stage state (fcn: scratch until the evaluation overwrites it)
                     al = 0.0
                     for l_ in range(s):
                         al += ra[s, l_] * rg[l_]
                     for i in range(na):
-                        acc = y[act[i]]
-                        for l_ in range(s):
-                            acc += ra[s, l_] * kst[l_, i]
-                        work[act[i]] = acc
+                        fcn[i] = y[act[i]]
+                    for l_ in range(s):
+                        a_ = ra[s, l_]
+                        if a_ != 0.0:
+                            for i in range(na):
+                                fcn[i] += a_ * kst[l_, i]
+                    for i in range(na):
+                        work[act[i]] = fcn[i]
                     ts = t + al * hc
                     work[0] = u0z + sz * ts
                     work[1] = u0a + sa * ts
@@ -859,21 +877,34 @@ def integrate_interval(y, modes, hstate, dt, sz, sa, atol, rtol, max_steps, stat
                               lp, asp)
                     from_f0 = False
                 hg = hc * rg[s]
-                for i in range(na):
-                    acc = f0[act[i]] if from_f0 else fcn[act[i]]
-                    for l_ in range(s):
-                        acc += rc[s, l_] * ihc * kst[l_, i]
-                    kst[s, i] = acc + hg * dfdt[i]
+                if from_f0:
+                    for i in range(na):
+                        kst[s, i] = f0[act[i]] + hg * dfdt[i]
+                else:
+                    for i in range(na):
+                        kst[s, i] = fcn[act[i]] + hg * dfdt[i]
+                for l_ in range(s):
+                    c_ = rc[s, l_] * ihc
+                    if c_ != 0.0:
+                        for i in range(na):
+                            kst[s, i] += c_ * kst[l_, i]
                 _red_solve(lu, piv, kst, s, nrr, s2, nred, ig, err)
+            # the end state and the error estimate (fcn: scratch)
+            for i in range(na):
+                fcn[i] = y[act[i]]
+                err[i] = 0.0
+            for s in range(ns):
+                m_ = rm[s]
+                if m_ != 0.0:
+                    for i in range(na):
+                        fcn[i] += m_ * kst[s, i]
+                e_ = re[s]
+                if e_ != 0.0:
+                    for i in range(na):
+                        err[i] += e_ * kst[s, i]
             yout = ytry if locating else ynew
             for i in range(na):
-                acc = y[act[i]]
-                ea = 0.0
-                for s in range(ns):
-                    acc += rm[s] * kst[s, i]
-                    ea += re[s] * kst[s, i]
-                yout[act[i]] = acc
-                err[i] = ea
+                yout[act[i]] = fcn[i]
             yout[0] = u0z + sz * (t + hc)
             yout[1] = u0a + sa * (t + hc)
         nsteps += 1
@@ -967,7 +998,7 @@ def integrate_interval(y, modes, hstate, dt, sz, sa, atol, rtol, max_steps, stat
                 return STATUS_NONFINITE
             continue
         if en > 1.0:
-            fac = 0.9 * en ** (-1.0 / elo)
+            fac = 0.9 / _root(en, elo)
             if fac < 0.2:
                 fac = 0.2
             h *= fac
@@ -999,10 +1030,10 @@ def integrate_interval(y, modes, hstate, dt, sz, sa, atol, rtol, max_steps, stat
             have = False
             t += h
             enc = en if en > 1e-10 else 1e-10
-            fac = 0.9 * enc ** (-1.0 / elo)
+            fac = 0.9 / _root(enc, elo)
             if use_pi and hacc > 0.0:
                 # predictive controller: the smaller of the two proposals
-                fg = 0.9 * (h / hacc) * (erracc / (enc * enc)) ** (1.0 / elo)
+                fg = 0.9 * (h / hacc) * _root(erracc / (enc * enc), elo)
                 if fg < fac:
                     fac = fg
                 if fac < 0.2:
