@@ -212,10 +212,10 @@ def build_film_table(
 
 
 #: The engine's film tables are this many times finer than the film tables they come from.
-ENGINE_TABLE_REFINE = 2
+ENGINE_TABLE_REFINE = 4
 #: A film quantity is interpolated by the engine directly (not as its logarithm) where that
 #: stays within this relative difference of the logarithmic table everywhere on the grid.
-ENGINE_TABLE_RTOL = 1e-6
+ENGINE_TABLE_RTOL = 1e-7
 
 
 def _hermite_in(x0: float, dx: float, v: np.ndarray, dv: np.ndarray, x: np.ndarray
