@@ -856,19 +856,14 @@ def integrate_interval(y, modes, hstate, dt, sz, sa, atol, rtol, max_steps, stat
             from_f0 = True
             for s in range(ns):
                 if s > 0 and rnf[s] != 0.0:
-                    # the stage state (fcn: scratch until the evaluation overwrites it)
                     al = 0.0
                     for l_ in range(s):
                         al += ra[s, l_] * rg[l_]
                     for i in range(na):
-                        fcn[i] = y[act[i]]
-                    for l_ in range(s):
-                        a_ = ra[s, l_]
-                        if a_ != 0.0:
-                            for i in range(na):
-                                fcn[i] += a_ * kst[l_, i]
-                    for i in range(na):
-                        work[act[i]] = fcn[i]
+                        acc = y[act[i]]
+                        for l_ in range(s):
+                            acc += ra[s, l_] * kst[l_, i]
+                        work[act[i]] = acc
                     ts = t + al * hc
                     work[0] = u0z + sz * ts
                     work[1] = u0a + sa * ts
@@ -877,34 +872,21 @@ def integrate_interval(y, modes, hstate, dt, sz, sa, atol, rtol, max_steps, stat
                               lp, asp)
                     from_f0 = False
                 hg = hc * rg[s]
-                if from_f0:
-                    for i in range(na):
-                        kst[s, i] = f0[act[i]] + hg * dfdt[i]
-                else:
-                    for i in range(na):
-                        kst[s, i] = fcn[act[i]] + hg * dfdt[i]
-                for l_ in range(s):
-                    c_ = rc[s, l_] * ihc
-                    if c_ != 0.0:
-                        for i in range(na):
-                            kst[s, i] += c_ * kst[l_, i]
+                for i in range(na):
+                    acc = f0[act[i]] if from_f0 else fcn[act[i]]
+                    for l_ in range(s):
+                        acc += rc[s, l_] * ihc * kst[l_, i]
+                    kst[s, i] = acc + hg * dfdt[i]
                 _red_solve(lu, piv, kst, s, nrr, s2, nred, ig, err)
-            # the end state and the error estimate (fcn: scratch)
-            for i in range(na):
-                fcn[i] = y[act[i]]
-                err[i] = 0.0
-            for s in range(ns):
-                m_ = rm[s]
-                if m_ != 0.0:
-                    for i in range(na):
-                        fcn[i] += m_ * kst[s, i]
-                e_ = re[s]
-                if e_ != 0.0:
-                    for i in range(na):
-                        err[i] += e_ * kst[s, i]
             yout = ytry if locating else ynew
             for i in range(na):
-                yout[act[i]] = fcn[i]
+                acc = y[act[i]]
+                ea = 0.0
+                for s in range(ns):
+                    acc += rm[s] * kst[s, i]
+                    ea += re[s] * kst[s, i]
+                yout[act[i]] = acc
+                err[i] = ea
             yout[0] = u0z + sz * (t + hc)
             yout[1] = u0a + sa * (t + hc)
         nsteps += 1
