@@ -96,50 +96,95 @@ STATUS_BAD_INPUT = 4  # a non-finite input sample: nothing advanced
 
 
 @njit(cache=True, _nrt=False, error_model="numpy", inline="always")
-def _table_eval(tab_y, tab_dy, it, x0, dx, n, q, x):
-    """Cubic Hermite in x = ln h of quantity q of table it; returns (y, dy/dx). Linear beyond
-    the ends. (Indexes the 3-D table arrays directly: no array views in the hot loop.)"""
+def _film3(tab_y, tab_dy, it, x0, dx, n, h, want_d):
+    """F_s, dF_s/dh, K_inf - K_s, its derivative, 1/tau and d(1/tau)/dh at gap h from film
+    table it (the derivatives only if want_d, else 0).
+
+    Rows 0-2 of the table hold the three quantities' values and x = ln h derivatives at the
+    nodes x0 + i dx, i < n (chain.engine_film_rows); tab_y[it, 0, n] is the mask of the rows
+    that hold logarithms instead (bit r). Between the nodes: the cubic Hermite interpolant
+    in x, one basis for the three rows (and the exponential of it for a logarithmic row);
+    beyond the end nodes the power law through the end node with its slope."""
+    x = np.log(h)
     u = (x - x0) / dx
-    if u <= 0.0:
-        return tab_y[it, q, 0] + tab_dy[it, q, 0] * (x - x0), tab_dy[it, q, 0]
-    if u >= n - 1:
-        xe = x0 + (n - 1) * dx
-        return tab_y[it, q, n - 1] + tab_dy[it, q, n - 1] * (x - xe), tab_dy[it, q, n - 1]
+    lg = int(tab_y[it, 0, n])
+    if u <= 0.0 or u >= n - 1:
+        j = 0 if u <= 0.0 else n - 1
+        xe = x0 + j * dx
+        r0 = 0.0
+        r1 = 0.0
+        r2 = 0.0
+        v0 = 0.0
+        v1 = 0.0
+        v2 = 0.0
+        for r in range(3):
+            if lg & (1 << r):
+                sl = tab_dy[it, r, j]
+                v = np.exp(tab_y[it, r, j] + sl * (x - xe))
+            else:
+                sl = tab_dy[it, r, j] / tab_y[it, r, j]
+                v = tab_y[it, r, j] * np.exp(sl * (x - xe))
+            if r == 0:
+                v0 = v
+                r0 = sl
+            elif r == 1:
+                v1 = v
+                r1 = sl
+            else:
+                v2 = v
+                r2 = sl
+        if not want_d:
+            return v0, 0.0, v1, 0.0, v2, 0.0
+        return v0, v0 * r0 / h, v1, v1 * r1 / h, v2, v2 * r2 / h
     i = int(u)
     if i > n - 2:
         i = n - 2
     t = u - i
-    y0 = tab_y[it, q, i]
-    y1 = tab_y[it, q, i + 1]
-    m0 = tab_dy[it, q, i] * dx
-    m1 = tab_dy[it, q, i + 1] * dx
     t2 = t * t
     t3 = t2 * t
-    h00 = 2 * t3 - 3 * t2 + 1
-    h10 = t3 - 2 * t2 + t
-    h01 = -2 * t3 + 3 * t2
-    h11 = t3 - t2
-    val = h00 * y0 + h10 * m0 + h01 * y1 + h11 * m1
-    d00 = 6 * t2 - 6 * t
-    d10 = 3 * t2 - 4 * t + 1
-    d01 = -6 * t2 + 6 * t
-    d11 = 3 * t2 - 2 * t
-    der = (d00 * y0 + d10 * m0 + d01 * y1 + d11 * m1) / dx
-    return val, der
-
-
-@njit(cache=True, _nrt=False, error_model="numpy", inline="always")
-def _film3(tab_y, tab_dy, it, x0, dx, n, h):
-    """F_s, dF_s/dh, K_inf - K_s, its derivative, tau and dtau/dh at gap h from film table it
-    (exp of the tabulated logarithms)."""
-    x = np.log(h)
-    l0, d0 = _table_eval(tab_y, tab_dy, it, x0, dx, n, 0, x)
-    l1, d1 = _table_eval(tab_y, tab_dy, it, x0, dx, n, 1, x)
-    l2, d2 = _table_eval(tab_y, tab_dy, it, x0, dx, n, 2, x)
-    v0 = np.exp(l0)
-    v1 = np.exp(l1)
-    v2 = np.exp(l2)
-    return v0, v0 * d0 / h, v1, v1 * d1 / h, v2, v2 * d2 / h
+    h01 = 3.0 * t2 - 2.0 * t3  # h00 = 1 - h01
+    h10 = (t3 - 2.0 * t2 + t) * dx
+    h11 = (t3 - t2) * dx
+    a0 = tab_y[it, 0, i]
+    a1 = tab_y[it, 1, i]
+    a2 = tab_y[it, 2, i]
+    b0 = tab_y[it, 0, i + 1]
+    b1 = tab_y[it, 1, i + 1]
+    b2 = tab_y[it, 2, i + 1]
+    m00 = tab_dy[it, 0, i]
+    m01 = tab_dy[it, 0, i + 1]
+    m10 = tab_dy[it, 1, i]
+    m11 = tab_dy[it, 1, i + 1]
+    m20 = tab_dy[it, 2, i]
+    m21 = tab_dy[it, 2, i + 1]
+    v0 = a0 + h01 * (b0 - a0) + h10 * m00 + h11 * m01
+    v1 = a1 + h01 * (b1 - a1) + h10 * m10 + h11 * m11
+    v2 = a2 + h01 * (b2 - a2) + h10 * m20 + h11 * m21
+    if lg != 0:
+        if lg & 1:
+            v0 = np.exp(v0)
+        if lg & 2:
+            v1 = np.exp(v1)
+        if lg & 4:
+            v2 = np.exp(v2)
+    if not want_d:
+        return v0, 0.0, v1, 0.0, v2, 0.0
+    # d/dh = (d/dx) / h
+    ih = 1.0 / h
+    d01 = (6.0 * t - 6.0 * t2) * ih / dx
+    d10 = (3.0 * t2 - 4.0 * t + 1.0) * ih
+    d11 = (3.0 * t2 - 2.0 * t) * ih
+    g0 = d01 * (b0 - a0) + d10 * m00 + d11 * m01
+    g1 = d01 * (b1 - a1) + d10 * m10 + d11 * m11
+    g2 = d01 * (b2 - a2) + d10 * m20 + d11 * m21
+    if lg != 0:
+        if lg & 1:
+            g0 *= v0
+        if lg & 2:
+            g1 *= v1
+        if lg & 4:
+            g2 *= v2
+    return v0, g0, v1, g1, v2, g2
 
 
 @njit(cache=True, _nrt=False, error_model="numpy", inline="always")
@@ -217,6 +262,25 @@ def _kin(y, nr, b, slope_z, slope_a):
     return y[2 + i], y[2 + nr + i], y[2 + 2 * nr + i], y[2 + 3 * nr + i]
 
 
+@njit(cache=True, _nrt=False, error_model="numpy", inline="always")
+def _jadd(jac, ra, sa, rb, sb, ca, cb, d):
+    """An element's force (moment, state) partial d w.r.t. a relative coordinate whose
+    columns are ca (+1) and cb (-1) into rows ra, rb of the Jacobian, scaled by sa, sb
+    (a row or column < 0: none, the body is kinematic or fixed)."""
+    if ra >= 0:
+        v = sa * d
+        if ca >= 0:
+            jac[ra, ca] += v
+        if cb >= 0:
+            jac[ra, cb] -= v
+    if rb >= 0:
+        v = sb * d
+        if ca >= 0:
+            jac[rb, ca] += v
+        if cb >= 0:
+            jac[rb, cb] -= v
+
+
 @njit(cache=True, _nrt=False, error_model="numpy")
 def _eval(
     y, slope_z, slope_a, modes, want_jac, dy, jac,
@@ -225,12 +289,21 @@ def _eval(
     tab_y, tab_dy, tab_x0, tab_dx, tab_n,
     use_tilt, elem_f, elem_m, lp, asp,
 ):
-    """eval_model with caller-supplied scratch lp (4 x 6) and asp (6): no allocation."""
+    """eval_model with caller-supplied scratch asp (6): no allocation (lp: unused).
+
+    The Jacobian is assembled element by element from its partials in the relative
+    coordinates (c, dc/dt, b, db/dt and the element's states). Without tilt only the rows
+    of the axial states (and of the element states) of jac are written (zeroed first); the
+    tilt rows keep what they held (eval_model zeroes the whole of jac)."""
     n = y.shape[0]
     for j in range(n):
         dy[j] = 0.0
     if want_jac:
-        for i in range(n):
+        r_hi = n if use_tilt else 2 + 2 * nr
+        for i in range(r_hi):
+            for j in range(n):
+                jac[i, j] = 0.0
+        for i in range(2 + 4 * nr, n):
             for j in range(n):
                 jac[i, j] = 0.0
     dy[0] = slope_z
@@ -245,7 +318,6 @@ def _eval(
             jac[2 + i, 2 + nr + i] = 1.0
             if use_tilt:
                 jac[2 + 2 * nr + i, 2 + 3 * nr + i] = 1.0
-    # local partials of (f, m, q0dot, q1dot) w.r.t. (c, cd, b, bd, q0, q1)
     ne = etype.shape[0]
     for e in range(ne):
         k = eiface[e]
@@ -255,37 +327,45 @@ def _eval(
         cd = va - vb
         b = aa - ab
         bd = wa - wb
+        # state indices of the two bodies (-1: kinematic or fixed) and the force / moment
+        # rows' scales (body k gets -f, body k + 1 gets +f)
+        iza, iva, iaa, iwa = _body_index(nr, k)
+        izb, ivb, iab, iwb = _body_index(nr, k + 1)
+        sfa = -1.0 / mass[k - 1] if k >= 1 else 0.0
+        sfb = 1.0 / mass[k] if k + 1 <= nr else 0.0
+        sma = 0.0
+        smb = 0.0
+        if use_tilt:
+            sma = -1.0 / inertia[k - 1] if k >= 1 else 0.0
+            smb = 1.0 / inertia[k] if k + 1 <= nr else 0.0
         f = 0.0
         m = 0.0
         qd0 = 0.0
         qd1 = 0.0
-        if want_jac:
-            for r_ in range(4):
-                for s_ in range(6):
-                    lp[r_, s_] = 0.0
         t = etype[e]
         q = eq0[e]
         if t == LINEAR:
             f = epar[e, P_S] + epar[e, P_K] * c + epar[e, P_D] * cd
             m = epar[e, P_KA] * b + epar[e, P_DA] * bd
             if want_jac:
-                lp[0, 0] = epar[e, P_K]
-                lp[0, 1] = epar[e, P_D]
-                lp[1, 2] = epar[e, P_KA]
-                lp[1, 3] = epar[e, P_DA]
+                _jadd(jac, iva, sfa, ivb, sfb, iza, izb, epar[e, P_K])
+                _jadd(jac, iva, sfa, ivb, sfb, iva, ivb, epar[e, P_D])
+                if use_tilt:
+                    _jadd(jac, iwa, sma, iwb, smb, iaa, iab, epar[e, P_KA])
+                    _jadd(jac, iwa, sma, iwb, smb, iwa, iwb, epar[e, P_DA])
         elif t == FRICTION:
             s = y[q]
             md = modes[e]
             if md == 0:
                 f = epar[e, P_KB] * (c - s)
                 if want_jac:
-                    lp[0, 0] = epar[e, P_KB]
-                    lp[0, 4] = -epar[e, P_KB]
+                    _jadd(jac, iva, sfa, ivb, sfb, iza, izb, epar[e, P_KB])
+                    _jadd(jac, iva, sfa, ivb, sfb, q, -1, -epar[e, P_KB])
             else:
                 f = md * epar[e, P_R]
                 qd0 = cd
                 if want_jac:
-                    lp[2, 1] = 1.0
+                    _jadd(jac, q, 1.0, -1, 0.0, iva, ivb, 1.0)
         elif t == CONTACT:
             if modes[e] == 1:
                 side = epar[e, P_SIDE]
@@ -293,140 +373,82 @@ def _eval(
                 pd = side * cd
                 f = side * p * (epar[e, P_KC] + epar[e, P_CHI] * pd)
                 if want_jac:
-                    lp[0, 0] = epar[e, P_KC] + epar[e, P_CHI] * pd
-                    lp[0, 1] = epar[e, P_CHI] * p
+                    _jadd(jac, iva, sfa, ivb, sfb, iza, izb, epar[e, P_KC] + epar[e, P_CHI] * pd)
+                    _jadd(jac, iva, sfa, ivb, sfb, iva, ivb, epar[e, P_CHI] * p)
         elif t == GAS_FILM:
             it = etab[e]
-            nt = tab_n[it]
             h = epar[e, P_H0] - c
             hf = epar[e, P_HFLOOR]
             hc = h if h > hf else hf
-            dh_dc = -1.0 if h > hf else 0.0
-            fs, dfs, dk, ddk, tau, dtau = _film3(tab_y, tab_dy, it, tab_x0[it], tab_dx[it],
-                                                 nt, hc)
+            fs, dfs, dk, ddk, rt, drt = _film3(tab_y, tab_dy, it, tab_x0[it], tab_dx[it],
+                                               tab_n[it], hc, want_jac)
             g = y[q]
             f = fs + g
-            qd0 = dk * cd - g / tau
-            if want_jac:
-                lp[0, 0] = dfs * dh_dc
-                lp[0, 4] = 1.0
-                lp[2, 0] = (ddk * cd + g / (tau * tau) * dtau) * dh_dc
-                lp[2, 1] = dk
-                lp[2, 4] = -1.0 / tau
+            qd0 = dk * cd - g * rt
             if use_tilt:
                 ga = y[q + 1]
                 m = epar[e, P_KAS] * b + ga
                 qd1 = epar[e, P_DKA] * bd - ga / epar[e, P_TAUA]
-                if want_jac:
-                    lp[1, 2] = epar[e, P_KAS]
-                    lp[1, 5] = 1.0
-                    lp[3, 3] = epar[e, P_DKA]
-                    lp[3, 5] = -1.0 / epar[e, P_TAUA]
             bt = b if use_tilt else 0.0
+            # partials: force and moment w.r.t. c and b (film and asperity contact)
+            f_c = -dfs if h > hf else 0.0
+            g_c = -(ddk * cd - g * drt) if h > hf else 0.0
+            f_b = 0.0
+            m_c = 0.0
+            m_b = epar[e, P_KAS]
             if _asperity(h, bt, epar[e, P_RO], epar[e, P_RI], epar[e, P_SIG], epar[e, P_KE], asp):
                 f += asp[0]
-                if want_jac:
-                    lp[0, 0] += -asp[2]
-                    if use_tilt:
-                        lp[0, 2] += asp[3]
+                f_c -= asp[2]
                 if use_tilt:
+                    f_b = asp[3]
                     m += asp[1]
-                    if want_jac:
-                        lp[1, 0] += -asp[4]
-                        lp[1, 2] += asp[5]
+                    m_c = -asp[4]
+                    m_b += asp[5]
+            if want_jac:
+                _jadd(jac, iva, sfa, ivb, sfb, iza, izb, f_c)
+                _jadd(jac, iva, sfa, ivb, sfb, q, -1, 1.0)
+                _jadd(jac, q, 1.0, -1, 0.0, iza, izb, g_c)
+                _jadd(jac, q, 1.0, -1, 0.0, iva, ivb, dk)
+                jac[q, q] -= rt
+                if use_tilt:
+                    if f_b != 0.0:
+                        _jadd(jac, iva, sfa, ivb, sfb, iaa, iab, f_b)
+                    if m_c != 0.0:
+                        _jadd(jac, iwa, sma, iwb, smb, iza, izb, m_c)
+                    _jadd(jac, iwa, sma, iwb, smb, iaa, iab, m_b)
+                    _jadd(jac, iwa, sma, iwb, smb, q + 1, -1, 1.0)
+                    _jadd(jac, q + 1, 1.0, -1, 0.0, iwa, iwb, epar[e, P_DKA])
+                    jac[q + 1, q + 1] -= 1.0 / epar[e, P_TAUA]
         elif t == LIQUID_FILM:
             href = epar[e, P_LHREF]
             h = href - c
             hmin = epar[e, P_LHMIN]
             hc = h if h > hmin else hmin
-            dh_dc = -1.0 if h > hmin else 0.0
             rk = (href / hc) ** epar[e, P_LNK]
             rd = (href / hc) ** epar[e, P_LND]
             fl = epar[e, P_S] * rk
             dl = epar[e, P_LDREF] * rd
             f = fl + dl * cd
             if want_jac:
-                dfl_dh = -epar[e, P_LNK] * fl / hc
-                ddl_dh = -epar[e, P_LND] * dl / hc
-                lp[0, 0] = (dfl_dh + ddl_dh * cd) * dh_dc
-                lp[0, 1] = dl
+                f_c = 0.0
+                if h > hmin:
+                    f_c = (epar[e, P_LNK] * fl + epar[e, P_LND] * dl * cd) / hc
+                _jadd(jac, iva, sfa, ivb, sfb, iza, izb, f_c)
+                _jadd(jac, iva, sfa, ivb, sfb, iva, ivb, dl)
         elem_f[e] = f
         elem_m[e] = m
-        # assemble forces: body k gets -f, body k+1 gets +f
-        iza, iva, iaa, iwa = _body_index(nr, k)
-        izb, ivb, iab, iwb = _body_index(nr, k + 1)
-        if k >= 1:
-            dy[iva] -= f / mass[k - 1]
+        if iva >= 0:
+            dy[iva] += sfa * f
             if use_tilt:
-                dy[iwa] -= m / inertia[k - 1]
-        if k + 1 <= nr:
-            dy[ivb] += f / mass[k]
+                dy[iwa] += sma * m
+        if ivb >= 0:
+            dy[ivb] += sfb * f
             if use_tilt:
-                dy[iwb] += m / inertia[k]
+                dy[iwb] += smb * m
         if q >= 0:
             dy[q] = qd0
             if t == GAS_FILM and use_tilt:
                 dy[q + 1] = qd1
-        if want_jac:
-            # local variable -> global state index and sign
-            # c = z_a - z_b ; cd = v_a - v_b ; b = a_a - a_b ; bd = w_a - w_b
-            for r_ in range(4):
-                # row target
-                if r_ == 0:
-                    tgt_a = iva if k >= 1 else -1
-                    tgt_b = ivb if k + 1 <= nr else -1
-                    sc_a = -1.0 / mass[k - 1] if k >= 1 else 0.0
-                    sc_b = 1.0 / mass[k] if k + 1 <= nr else 0.0
-                elif r_ == 1:
-                    if not use_tilt:
-                        continue
-                    tgt_a = iwa if k >= 1 else -1
-                    tgt_b = iwb if k + 1 <= nr else -1
-                    sc_a = -1.0 / inertia[k - 1] if k >= 1 else 0.0
-                    sc_b = 1.0 / inertia[k] if k + 1 <= nr else 0.0
-                elif r_ == 2:
-                    if q < 0:
-                        continue
-                    tgt_a = q
-                    tgt_b = -1
-                    sc_a = 1.0
-                    sc_b = 0.0
-                else:
-                    if q < 0 or t != GAS_FILM or not use_tilt:
-                        continue
-                    tgt_a = q + 1
-                    tgt_b = -1
-                    sc_a = 1.0
-                    sc_b = 0.0
-                for s_ in range(6):
-                    d = lp[r_, s_]
-                    if d == 0.0:
-                        continue
-                    # column(s) for this local variable
-                    if s_ == 0:
-                        ca, cb = iza, izb
-                    elif s_ == 1:
-                        ca, cb = iva, ivb
-                    elif s_ == 2:
-                        ca, cb = iaa, iab
-                    elif s_ == 3:
-                        ca, cb = iwa, iwb
-                    elif s_ == 4:
-                        ca, cb = q, -1
-                    else:
-                        ca, cb = q + 1, -1
-                    if s_ >= 4:
-                        sgn_b = 0.0
-                    else:
-                        sgn_b = -1.0
-                    for tgt, sc in ((tgt_a, sc_a), (tgt_b, sc_b)):
-                        if tgt < 0:
-                            continue
-                        if ca >= 0:
-                            jac[tgt, ca] += sc * d
-                        if cb >= 0 and sgn_b != 0.0:
-                            jac[tgt, cb] += sc * d * sgn_b
-
 
 
 # The same right-hand side, inlined where it is called (integrate_interval, _lin_sample): those
@@ -448,6 +470,11 @@ def eval_model(
     """
     lp = np.zeros((4, 6))
     asp = np.zeros(6)
+    if want_jac:
+        n = y.shape[0]
+        for i in range(n):
+            for j in range(n):
+                jac[i, j] = 0.0
     _eval(y, slope_z, slope_a, modes, want_jac, dy, jac, nr, mass, inertia, p_force, p_moment,
           etype, eiface, epar, eq0, etab, tab_y, tab_dy, tab_x0, tab_dx, tab_n, use_tilt,
           elem_f, elem_m, lp, asp)
@@ -495,7 +522,8 @@ def _crossed(t, mode, g0, g1):
 
 @njit(cache=True, _nrt=False, error_model="numpy", inline="always")
 def _lu_factor(a, piv, n):
-    """In-place LU with partial pivoting of the leading n x n block of a."""
+    """In-place LU with partial pivoting of the leading n x n block of a; the diagonal
+    receives the reciprocals of U's pivots (for _lu_solve)."""
     for k in range(n):
         p = k
         mx = abs(a[k, k])
@@ -513,6 +541,7 @@ def _lu_factor(a, piv, n):
                 a[k, j] = a[p, j]
                 a[p, j] = tmp
         inv = 1.0 / a[k, k]
+        a[k, k] = inv
         for i in range(k + 1, n):
             a[i, k] *= inv
             lik = a[i, k]
@@ -523,25 +552,114 @@ def _lu_factor(a, piv, n):
 
 
 @njit(cache=True, _nrt=False, error_model="numpy", inline="always")
-def _lu_solve(a, piv, b, r, n):
-    """Solve with the LU of the leading n x n block of a; row r of b (b[r, :n]) is the
+def _lu_solve(a, piv, x, n):
+    """Solve with the LU of the leading n x n block of a (from _lu_factor); x[:n] is the
     right-hand side and is overwritten."""
     for k in range(n):
         p = piv[k]
         if p != k:
-            tmp = b[r, k]
-            b[r, k] = b[r, p]
-            b[r, p] = tmp
+            tmp = x[k]
+            x[k] = x[p]
+            x[p] = tmp
     for i in range(n):
-        s = b[r, i]
+        s = x[i]
         for j in range(i):
-            s -= a[i, j] * b[r, j]
-        b[r, i] = s
+            s -= a[i, j] * x[j]
+        x[i] = s
     for i in range(n - 1, -1, -1):
-        s = b[r, i]
+        s = x[i]
         for j in range(i + 1, n):
-            s -= a[i, j] * b[r, j]
-        b[r, i] = s / a[i, i]
+            s -= a[i, j] * x[j]
+        x[i] = s * a[i, i]
+
+
+# The linear systems of a step, G K = b with G = I/(h gamma_1) - J over the integrated states,
+# are solved reduced by the positions: a ring's axial position z_i (tilt a_i) has the rate
+# v_i (w_i) and nothing else, so its row of G is g e_z - e_v (g = 1/(h gamma_1)) and
+# K_z = (b_z + K_v) / g exactly; the other rows R then read
+#   (g I - J_RR - J_RP / g) K_R = b_R + J_RP b_P / g
+# with J_RP / g added to the columns of the partner velocities: N370 axial 4 unknowns
+# instead of 7, with tilt 8 instead of 14. The integrated set act is, as
+# linear.active_states builds it, [z (nr), v (nr), element states, (a (nr), w (nr), tilt
+# element states)]; _red_split checks that and otherwise nothing is eliminated.
+@njit(cache=True, _nrt=False, error_model="numpy", inline="always")
+def _red_split(act, na, nr):
+    """(rings eliminated per position block: nr or 0, act index of the tilt positions or -1,
+    reduced size)."""
+    if nr < 1 or na < 2 * nr:
+        return 0, -1, na
+    for i in range(nr):
+        if act[i] != 2 + i or act[nr + i] != 2 + nr + i:
+            return 0, -1, na
+    s2 = -1
+    for i in range(2 * nr, na - 2 * nr + 1):
+        if act[i] == 2 + 2 * nr:
+            s2 = i
+            break
+    if s2 >= 0:
+        for j in range(nr):
+            if act[s2 + j] != 2 + 2 * nr + j or act[s2 + nr + j] != 2 + 3 * nr + j:
+                s2 = -1
+                break
+    npos = 2 * nr if s2 >= 0 else nr
+    return nr, s2, na - npos
+
+
+@njit(cache=True, _nrt=False, error_model="numpy", inline="always")
+def _red_segs(nrr, s2, nred):
+    """The reduced unknowns r < r1 are act[r + nrr], the others act[r + 2 nrr]; the
+    eliminated positions j < nrr are act[j] with the velocity of unknown j, the others
+    act[s2 + j - nrr] with that of unknown s2 - 2 nrr + j. Returns (r1, positions)."""
+    if nrr == 0:
+        return nred, 0
+    if s2 < 0:
+        return nred, nrr
+    return s2 - nrr, 2 * nrr
+
+
+@njit(cache=True, _nrt=False, error_model="numpy", inline="always")
+def _red_build(jac, act, nrr, s2, nred, g, ig, lu):
+    """The reduced matrix g I - J_RR - J_RP / g into lu[:nred, :nred] and J_RP / g into
+    lu[:nred, nred:nred + npos] (ig = 1 / g)."""
+    r1, npos = _red_segs(nrr, s2, nred)
+    for r in range(nred):
+        ar = act[r + nrr] if r < r1 else act[r + 2 * nrr]
+        for c in range(r1):
+            lu[r, c] = -jac[ar, act[c + nrr]]
+        for c in range(r1, nred):
+            lu[r, c] = -jac[ar, act[c + 2 * nrr]]
+        lu[r, r] += g
+        for j in range(nrr):
+            w = jac[ar, act[j]] * ig
+            lu[r, j] -= w
+            lu[r, nred + j] = w
+        for j in range(nrr, npos):
+            w = jac[ar, act[s2 + j - nrr]] * ig
+            lu[r, s2 - 2 * nrr + j] -= w
+            lu[r, nred + j] = w
+
+
+@njit(cache=True, _nrt=False, error_model="numpy", inline="always")
+def _red_solve(lu, piv, kst, s, nrr, s2, nred, ig, tmp):
+    """Solve G K = b for row s of kst (b in, K out; indices into act) with the reduced
+    system's LU (tmp: scratch of nred)."""
+    r1, npos = _red_segs(nrr, s2, nred)
+    for r in range(nred):
+        acc = kst[s, r + nrr] if r < r1 else kst[s, r + 2 * nrr]
+        for j in range(nrr):
+            acc += lu[r, nred + j] * kst[s, j]
+        for j in range(nrr, npos):
+            acc += lu[r, nred + j] * kst[s, s2 + j - nrr]
+        tmp[r] = acc
+    _lu_solve(lu, piv, tmp, nred)
+    for j in range(nrr):
+        kst[s, j] = (kst[s, j] + tmp[j]) * ig
+    for j in range(nrr, npos):
+        kst[s, s2 + j - nrr] = (kst[s, s2 + j - nrr] + tmp[s2 - 2 * nrr + j]) * ig
+    for r in range(r1):
+        kst[s, r + nrr] = tmp[r]
+    for r in range(r1, nred):
+        kst[s, r + 2 * nrr] = tmp[r]
 
 
 # Rosenbrock methods in the KPP form (Sandu et al. 1997): with G = I/(h gamma_1) - J,
@@ -596,6 +714,14 @@ S_MAX = 6
 
 
 @njit(cache=True, _nrt=False, error_model="numpy", inline="always")
+def _root(x, elo):
+    """x ** (1 / elo) (two square roots for the 4th-order methods, not a pow)."""
+    if elo == 4.0:
+        return np.sqrt(np.sqrt(x))
+    return x ** (1.0 / elo)
+
+
+@njit(cache=True, _nrt=False, error_model="numpy", inline="always")
 def _err_norm(y, ynew, err, atol, rtol, act, na):
     """Root mean square of the scaled error over the integrated states."""
     acc = 0.0
@@ -635,6 +761,14 @@ def integrate_interval(y, modes, hstate, dt, sz, sa, atol, rtol, max_steps, stat
     carry_prop = ctl[2] > 0.0
     n = y.shape[0]
     ne = et.shape[0]
+    nrr, s2, nred = _red_split(act, na, nr)
+    # the states not integrated stay as they are over the interval: the stage, trial and
+    # end states are written at act[:na] and the driven coordinates only
+    for j in range(n):
+        work[j] = y[j]
+        ynew[j] = y[j]
+        ytry[j] = y[j]
+    g0_ok = False  # g0 holds the switching functions at y
     t = 0.0
     u0z = y[0]
     u0a = y[1]
@@ -685,20 +819,19 @@ def integrate_interval(y, modes, hstate, dt, sz, sa, atol, rtol, max_steps, stat
                       eq, etb, ty, tdy, tx0, tdx, tn, tilt, elem_f, elem_m, lp, asp)
             stats[3] += 1
             have = True
-        gi = 1.0 / (hc * rg[0])
+        # the reduced linear system (see _red_split) and its LU
+        ig = hc * rg[0]
+        gi = 1.0 / ig
+        _red_build(jac, act, nrr, s2, nred, gi, ig, lu)
         for i in range(na):
             ai = act[i]
-            for j in range(na):
-                lu[i, j] = -jac[ai, act[j]]
-            lu[i, i] += gi
             dfdt[i] = jac[ai, 0] * sz + jac[ai, 1] * sa
-        ok = _lu_factor(lu, piv, na)
+        ok = _lu_factor(lu, piv, nred)
         if ok:
+            ihc = 1.0 / hc
             from_f0 = True
             for s in range(ns):
                 if s > 0 and rnf[s] != 0.0:
-                    for j in range(n):
-                        work[j] = y[j]
                     al = 0.0
                     for l_ in range(s):
                         al += ra[s, l_] * rg[l_]
@@ -714,30 +847,24 @@ def integrate_interval(y, modes, hstate, dt, sz, sa, atol, rtol, max_steps, stat
                               et, ei, ep, eq, etb, ty, tdy, tx0, tdx, tn, tilt, elem_f, elem_m,
                               lp, asp)
                     from_f0 = False
+                hg = hc * rg[s]
                 for i in range(na):
                     acc = f0[act[i]] if from_f0 else fcn[act[i]]
                     for l_ in range(s):
-                        acc += rc[s, l_] / hc * kst[l_, i]
-                    kst[s, i] = acc + hc * rg[s] * dfdt[i]
-                _lu_solve(lu, piv, kst, s, na)
-            for j in range(n):
-                work[j] = y[j]
+                        acc += rc[s, l_] * ihc * kst[l_, i]
+                    kst[s, i] = acc + hg * dfdt[i]
+                _red_solve(lu, piv, kst, s, nrr, s2, nred, ig, err)
+            yout = ytry if locating else ynew
             for i in range(na):
                 acc = y[act[i]]
                 ea = 0.0
                 for s in range(ns):
                     acc += rm[s] * kst[s, i]
                     ea += re[s] * kst[s, i]
-                work[act[i]] = acc
+                yout[act[i]] = acc
                 err[i] = ea
-            work[0] = u0z + sz * (t + hc)
-            work[1] = u0a + sa * (t + hc)
-            if locating:
-                for j in range(n):
-                    ytry[j] = work[j]
-            else:
-                for j in range(n):
-                    ynew[j] = work[j]
+            yout[0] = u0z + sz * (t + hc)
+            yout[1] = u0a + sa * (t + hc)
         nsteps += 1
         stats[0] += 1
         if locating:
@@ -799,6 +926,7 @@ def integrate_interval(y, modes, hstate, dt, sz, sa, atol, rtol, max_steps, stat
                     for j in range(n):
                         y[j] = ynew[j]
                 have = False
+                g0_ok = False
                 locating = False
                 t += hi
                 stats[2] += 1
@@ -828,7 +956,7 @@ def integrate_interval(y, modes, hstate, dt, sz, sa, atol, rtol, max_steps, stat
                 return STATUS_NONFINITE
             continue
         if en > 1.0:
-            fac = 0.9 * en ** (-1.0 / elo)
+            fac = 0.9 / _root(en, elo)
             if fac < 0.2:
                 fac = 0.2
             h *= fac
@@ -838,7 +966,9 @@ def integrate_interval(y, modes, hstate, dt, sz, sa, atol, rtol, max_steps, stat
                 return STATUS_STEP_UNDERFLOW
             continue
         # accepted: look for mode switches inside the step
-        switching(y, sz, modes, nr, et, ei, ep, eq, g0)
+        if not g0_ok:
+            switching(y, sz, modes, nr, et, ei, ep, eq, g0)
+            g0_ok = True
         switching(ynew, sz, modes, nr, et, ei, ep, eq, g1)
         first = -1
         thmin = 2.0
@@ -849,15 +979,19 @@ def integrate_interval(y, modes, hstate, dt, sz, sa, atol, rtol, max_steps, stat
                     thmin = th
                     first = e
         if first < 0:
-            for j in range(n):
-                y[j] = ynew[j]
+            for i in range(na):
+                y[act[i]] = ynew[act[i]]
+            y[0] = ynew[0]
+            y[1] = ynew[1]
+            for e in range(ne):
+                g0[e] = g1[e]
             have = False
             t += h
             enc = en if en > 1e-10 else 1e-10
-            fac = 0.9 * enc ** (-1.0 / elo)
+            fac = 0.9 / _root(enc, elo)
             if use_pi and hacc > 0.0:
                 # predictive controller: the smaller of the two proposals
-                fg = 0.9 * (h / hacc) * (erracc / (enc * enc)) ** (1.0 / elo)
+                fg = 0.9 * (h / hacc) * _root(erracc / (enc * enc), elo)
                 if fg < fac:
                     fac = fg
                 if fac < 0.2:
