@@ -143,3 +143,36 @@ def test_node_executable_starts_and_stops(
     node_helpers.check_node_starts_and_stops(
         [_script(venv_bin, "seal_monitor_node")], ros_env, ros_env, sig
     )
+
+
+_STOP_IN_CALLBACK = r'''
+import ctypes, os, signal, sys
+import rclpy
+from rclpy.node import Node
+import seal_monitor.ros.node as sn
+
+class Stub(Node):
+    def __init__(self):
+        # a signal while C code calls back into Python (as llvmlite does when it loads the
+        # cached engine): the handler's exception cannot leave the callback
+        cb = ctypes.CFUNCTYPE(None)(lambda: (os.kill(os.getpid(), signal.SIGTERM),
+                                             sum(range(1000))))
+        cb()
+        super().__init__("seal_monitor")
+    def shutdown(self):
+        print("shutdown called", file=sys.stderr)
+
+sn.SealMonitorNode = Stub
+sys.exit(sn.main([]))
+'''
+
+
+def test_signal_inside_a_c_callback_during_start_up_stops_cleanly(ros_env) -> None:
+    """SIGTERM landing inside a C -> Python callback while the node starts (found in a
+    loaded CI run: llvmlite loading the engine): no 'Exception ignored' traceback, and the
+    node still stops at once after start-up, exit 0, through its normal shutdown."""
+    r = subprocess.run([sys.executable, "-c", _STOP_IN_CALLBACK], env=ros_env,
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    assert "Traceback" not in r.stderr and "Exception ignored" not in r.stderr, r.stderr
+    assert "shutdown called" in r.stderr

@@ -675,6 +675,17 @@ def main(ros_args: list[str] | None = None) -> int:
             raise _StopDuringStartup()
 
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    # A signal that lands while C code is calling back into Python (llvmlite loading the
+    # cached engine does) raises inside the callback, where the exception cannot propagate:
+    # Python reports it as "Exception ignored" with a traceback and start-up goes on. The
+    # stop is recorded all the same (the main loop then ends at once): no report for it.
+    default_hook = sys.unraisablehook
+
+    def unraisable(info: Any) -> None:
+        if not isinstance(info.exc_value, _StopDuringStartup):
+            default_hook(info)
+
+    sys.unraisablehook = unraisable
     holder: list[SealMonitorNode] = []
     try:
         return _run(ros_args or [], stop, starting, holder)
@@ -689,6 +700,7 @@ def main(ros_args: list[str] | None = None) -> int:
         rclpy.try_shutdown()
         for s, h in old.items():
             signal.signal(s, h)
+        sys.unraisablehook = default_hook
 
 
 def _run(ros_args: list[str], stop: list[int], starting: list[bool],
