@@ -369,7 +369,7 @@ def test_eval_model_zeroes_the_jacobian_and_eval_keeps_the_rows_the_integrator_r
     dy = np.full(n, 1e30)
     jac = np.full((n, n), 1e30)
     E._eval(y, 0.02, 0.001, modes, True, dy, jac, *_model_args(cc), tilt, np.zeros(ne),
-            np.zeros(ne), np.zeros((4, 6)), np.zeros(6))
+            np.zeros(ne), np.zeros(6))
     np.testing.assert_array_equal(dy, dy0)
     np.testing.assert_array_equal(jac[act], jac0[act])
     if tilt:

@@ -287,9 +287,9 @@ def _eval(
     nr, mass, inertia, p_force, p_moment,
     etype, eiface, epar, eq0, etab,
     tab_y, tab_dy, tab_x0, tab_dx, tab_n,
-    use_tilt, elem_f, elem_m, lp, asp,
+    use_tilt, elem_f, elem_m, asp,
 ):
-    """eval_model with caller-supplied scratch asp (6): no allocation (lp: unused).
+    """eval_model with caller-supplied scratch asp (6): no allocation.
 
     The Jacobian is assembled element by element from its partials in the relative
     coordinates (c, dc/dt, b, db/dt and the element's states). Without tilt only the rows
@@ -468,7 +468,6 @@ def eval_model(
 
     elem_f / elem_m receive each element's force [N] and moment [N m].
     """
-    lp = np.zeros((4, 6))
     asp = np.zeros(6)
     if want_jac:
         n = y.shape[0]
@@ -477,7 +476,7 @@ def eval_model(
                 jac[i, j] = 0.0
     _eval(y, slope_z, slope_a, modes, want_jac, dy, jac, nr, mass, inertia, p_force, p_moment,
           etype, eiface, epar, eq0, etab, tab_y, tab_dy, tab_x0, tab_dx, tab_n, use_tilt,
-          elem_f, elem_m, lp, asp)
+          elem_f, elem_m, asp)
 
 
 @njit(cache=True, _nrt=False, error_model="numpy", inline="always")
@@ -754,7 +753,7 @@ def integrate_interval(y, modes, hstate, dt, sz, sa, atol, rtol, max_steps, stat
     """
     nr, mass, inertia, pfo, pmo, et, ei, ep, eq, etb, ty, tdy, tx0, tdx, tn = mdl
     f0, fcn, work, kst, jac, lu, piv, dfdt, ynew, ytry, ycross, err, g0, g1, gt, elem_f, \
-        elem_m, lp, asp = wsv
+        elem_m, asp = wsv
     ns, ra, rc, rm, re, rg, rnf, elo, ctl = tb
     use_pi = ctl[0] > 0.0
     restart_fac = ctl[1]
@@ -816,7 +815,7 @@ def integrate_interval(y, modes, hstate, dt, sz, sa, atol, rtol, max_steps, stat
         # ---- one Rosenbrock step of length hc from y into ytry (locating) or ynew ----
         if not have:
             _eval_inl(y, sz, sa, modes, True, f0, jac, nr, mass, inertia, pfo, pmo, et, ei, ep,
-                      eq, etb, ty, tdy, tx0, tdx, tn, tilt, elem_f, elem_m, lp, asp)
+                      eq, etb, ty, tdy, tx0, tdx, tn, tilt, elem_f, elem_m, asp)
             stats[3] += 1
             have = True
         # the reduced linear system (see _red_split) and its LU
@@ -845,7 +844,7 @@ def integrate_interval(y, modes, hstate, dt, sz, sa, atol, rtol, max_steps, stat
                     work[1] = u0a + sa * ts
                     _eval_inl(work, sz, sa, modes, False, fcn, jac, nr, mass, inertia, pfo, pmo,
                               et, ei, ep, eq, etb, ty, tdy, tx0, tdx, tn, tilt, elem_f, elem_m,
-                              lp, asp)
+                              asp)
                     from_f0 = False
                 hg = hc * rg[s]
                 for i in range(na):
@@ -1215,7 +1214,7 @@ def _lin_sample(y, modes, dt, zk, ak, sz, sa, use_tilt, tilt, mdl, gap_elem, gap
         l_phik, l_wk, l_tr, l_yref, l_uref, l_fref, l_cout, l_bud, l_wdc, l_gref, l_nom, \
         l_nl, l_nnl, c_et, c_ei, c_ep, c_eq, c_etb, c_nom, l_etilt, l_k, l_cst = lin
     flag, e_est, r_prev = linst
-    fcn, jac, elem_f, elem_m, lp, asp, ysave, xk, xn, _rbar, r_new, e_new = lws
+    fcn, jac, elem_f, elem_m, asp, ysave, xk, xn, _rbar, r_new, e_new = lws
     ne = et.shape[0]
     n = y.shape[0]
     nout = l_cout.shape[0]
@@ -1295,7 +1294,7 @@ def _lin_sample(y, modes, dt, zk, ak, sz, sa, use_tilt, tilt, mdl, gap_elem, gap
         # the residual's model: the chain with only its nonlinear elements (c_*)
         stats[8] += 1
         _eval_inl(y, sz, sa, c_nom, False, fcn, jac, nr, mass, inertia, pfo, pmo, c_et, c_ei,
-                  c_ep, c_eq, c_etb, ty, tdy, tx0, tdx, tn, ev_tilt, elem_f, elem_m, lp, asp)
+                  c_ep, c_eq, c_etb, ty, tdy, tx0, tdx, tn, ev_tilt, elem_f, elem_m, asp)
         e0 = y[0] - l_uref[0]
         e1 = y[1] - l_uref[1]
         for ii in range(l_nnl):
@@ -1542,7 +1541,6 @@ def advance_samples(y, modes, hstate, dt, z_in, a_in, atol, rtol, max_steps, sta
     gt, o = _carve(wf, o, ne)
     elem_f, o = _carve(wf, o, ne)
     elem_m, o = _carve(wf, o, ne)
-    lpf, o = _carve(wf, o, 24)
     asp, o = _carve(wf, o, 6)
     asp2, o = _carve(wf, o, 6)
     ysave, o = _carve(wf, o, n)
@@ -1555,13 +1553,11 @@ def advance_samples(y, modes, hstate, dt, z_in, a_in, atol, rtol, max_steps, sta
     jac2f, o = _carve(wf, o, n * n)
     ef2, o = _carve(wf, o, ne)
     em2, o = _carve(wf, o, ne)
-    lp2f, o = _carve(wf, o, 24)
     asp3, o = _carve(wf, o, 6)
     piv = wi
     wsv = (f0, fcn, work, kstf.reshape((ns, n)), jacf.reshape((n, n)), luf.reshape((n, n)),
-           piv, dfdt, ynew, ytry, ycross, err, g0, g1, gt, elem_f, elem_m, lpf.reshape((4, 6)),
-           asp)
-    lws = (fcn2, jac2f.reshape((n, n)), ef2, em2, lp2f.reshape((4, 6)), asp3, ysave, xk, xn,
+           piv, dfdt, ynew, ytry, ycross, err, g0, g1, gt, elem_f, elem_m, asp)
+    lws = (fcn2, jac2f.reshape((n, n)), ef2, em2, asp3, ysave, xk, xn,
            rbar, r_new, e_new)
     n = y.shape[0]
     nsmp = z_in.shape[0]

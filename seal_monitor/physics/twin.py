@@ -64,8 +64,8 @@ def pack_tableau(method: str, ctl: np.ndarray) -> tuple[np.ndarray, int]:
 def workspace(n: int, ne: int) -> tuple[np.ndarray, np.ndarray]:
     """Work buffers of the compiled loop (allocated once per twin; they carry no state:
     every entry is written before it is read within a sample)."""
-    nf = (3 * n + E.S_MAX * n + 2 * n * n + 5 * n + 5 * ne + 24 + 12 + 7 * n + n * n + 2 * ne
-          + 24 + 6)
+    nf = (3 * n + E.S_MAX * n + 2 * n * n + 5 * n + 5 * ne + 12 + 7 * n + n * n + 2 * ne
+          + 6)
     return np.zeros(nf), np.zeros(n, dtype=np.int64)
 
 
