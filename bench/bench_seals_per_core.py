@@ -27,7 +27,7 @@ def _signals(k: int, dur_s: float, angle: bool):
 
 
 def twins(preset: str, k: int, dur_s: float, angle: bool) -> float:
-    from seal_monitor.physics.twin import StreamingTwin
+    from seal_monitor.twin.stream import StreamingTwin
 
     cc = C.compiled(preset)
     tws = [StreamingTwin(cc, use_angle=angle) for _ in range(k)]
@@ -45,8 +45,8 @@ def twins(preset: str, k: int, dur_s: float, angle: bool) -> float:
 
 
 def monitors(preset: str, k: int, dur_s: float, angle: bool) -> float:
-    from seal_monitor.monitor import MonitorConfig, SealMonitor
     from seal_monitor.physics.presets import load_preset
+    from seal_monitor.twin.monitor import MonitorConfig, SealMonitor
 
     spec = load_preset(preset)
     mons = [SealMonitor(spec, MonitorConfig(seal_id=f"s{i}", use_angle=angle))

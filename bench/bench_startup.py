@@ -30,7 +30,7 @@ t0 = time.perf_counter()
 import numpy as np
 from seal_monitor.physics import engine
 t1 = time.perf_counter()
-from seal_monitor.monitor import MonitorConfig, SealMonitor
+from seal_monitor.twin.monitor import MonitorConfig, SealMonitor
 from seal_monitor.physics.presets import load_preset
 t2 = time.perf_counter()
 spec = load_preset("n370")

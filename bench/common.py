@@ -142,7 +142,7 @@ def run_twin(cc, z: np.ndarray, a: np.ndarray | None, *, use_angle: bool, block:
     The twin is built and its compiled code loaded before the clock starts. twin_cls: a
     module with another StreamingTwin (the baseline)."""
     if twin_cls is None:
-        from seal_monitor.physics.twin import StreamingTwin
+        from seal_monitor.twin.stream import StreamingTwin
     else:
         StreamingTwin = twin_cls.StreamingTwin  # noqa: N806
 

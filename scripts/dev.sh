@@ -215,7 +215,7 @@ run_setup() {
   # compile the engine's numba kernels into their disk cache once, so the node, the tools and
   # the tests start warm (numba re-checks the cache itself: nothing recompiles when warm)
   log "engine: warming the numba cache"
-  "$VPY" -m seal_monitor.physics.warmup || die "the engine failed to compile (see above)"
+  "$VPY" -m seal_monitor.twin.warmup || die "the engine failed to compile (see above)"
   if command -v flock >/dev/null; then exec 9>&-; fi
   log "set-up complete in $((SECONDS - t0)) s: $VENV/bin/seal-monitor is ready"
 }

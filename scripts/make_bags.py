@@ -6,8 +6,8 @@
     .venv/bin/python scripts/make_bags.py --measure      # analyse each bag, print the outcomes
     .venv/bin/python scripts/make_bags.py --check        # analyse and compare with expected.yaml
 
-Every bag is written by :func:`seal_monitor.bagio.write_scenario_bag` from a
-:class:`seal_monitor.scenario.Scenario` (seeded: the same bytes of samples every time); the
+Every bag is written by :func:`seal_monitor.bags.write_scenario_bag` from a
+:class:`seal_monitor.bags.scenario.Scenario` (seeded: the same bytes of samples every time); the
 scenario is stored in the bag's metadata. ``bags/README.md`` lists them; ``bags/expected.yaml``
 holds the outcome the tests expect, measured with ``--measure`` (never written by hand from
 theory: see the README).
@@ -27,8 +27,8 @@ REPO = Path(__file__).resolve().parent.parent
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
-from seal_monitor.bagio import write_scenario_bag  # noqa: E402
-from seal_monitor.scenario import Scenario  # noqa: E402
+from seal_monitor.bags import write_scenario_bag  # noqa: E402
+from seal_monitor.bags.scenario import Scenario  # noqa: E402
 
 UM = 1e-6
 MRAD = 1e-3
@@ -126,7 +126,7 @@ def write_bags(out_dir: Path, only: set[str] | None = None) -> list[Path]:
 
 def measure(out_dir: Path, only: set[str] | None = None) -> dict[str, Any]:
     """Analyse each bag with its preset; returns name -> measured outcome."""
-    from seal_monitor.analysis import analyze_bag  # noqa: PLC0415
+    from seal_monitor.bags.analyze import analyze_bag  # noqa: PLC0415
 
     results: dict[str, Any] = {}
     for b in _selected(only):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from seal_monitor.physics.twin import eval_rhs
+from seal_monitor.physics.equilibrium import eval_rhs
 
 
 def jacobian_mismatch(cc, y: np.ndarray, modes: np.ndarray, z0: float, a0: float,

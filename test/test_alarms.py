@@ -15,8 +15,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from seal_monitor import alarms as A
-from seal_monitor.alarms import (
+from seal_monitor.twin import alarms as A
+from seal_monitor.twin.alarms import (
     AlarmEvent,
     AlarmKind,
     AlarmLevel,

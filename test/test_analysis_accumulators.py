@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from seal_monitor.analysis import _bin_plan, _EnvelopeAcc, _Welch
+from seal_monitor.bags.analyze import _bin_plan, _EnvelopeAcc, _Welch
 
 
 # ------------------------------------------------------------------------------------------------
@@ -168,7 +168,7 @@ def _spectra(rng: np.random.Generator):
 def test_find_peaks_matches_scipy() -> None:
     from scipy.signal import find_peaks
 
-    from seal_monitor.analysis import _find_peaks
+    from seal_monitor.bags.analyze import _find_peaks
 
     rng = np.random.default_rng(5)
     for p in _spectra(rng):

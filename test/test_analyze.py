@@ -30,7 +30,7 @@ from rosbags.interfaces import (
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
-from seal_monitor.analysis import AnalysisResult, _EnvelopeAcc, analyze_bag
+from seal_monitor.bags.analyze import AnalysisResult, _EnvelopeAcc, analyze_bag
 
 REPO = Path(__file__).resolve().parent.parent
 BAGS = REPO / "bags"
@@ -144,7 +144,7 @@ def test_result_bag_is_readable_by_rosbags_and_the_mcap_library(full_run):
     doc = json.loads(p.stdout)
     from rosbags.highlevel import AnyReader
 
-    from seal_monitor.bagio import project_typestore
+    from seal_monitor.bags import project_typestore
 
     counts: Counter[str] = Counter()
     alarm_ids = []
@@ -298,7 +298,7 @@ def test_bag_written_by_rosbags_is_analysed(tmp_path, storage, compression, msgd
     assert res.topics == {"axial": "/rotor/axial_displacement", "angle": None}
     assert "STATOR_RING_SEPARATION" in res.alarm_kinds()
     # the same as the monitor fed directly with the same samples
-    from seal_monitor.monitor import MonitorConfig, SealMonitor, load_spec
+    from seal_monitor.twin.monitor import MonitorConfig, SealMonitor, load_spec
 
     mon = SealMonitor(load_spec("contact_compressor"), MonitorConfig())
     direct = [o.gap_m for i in range(0, z.size, 400)
@@ -406,8 +406,8 @@ def test_usage_errors_exit_2(tmp_path):
 def two_chunk_bag(tmp_path_factory):
     """A contact-seal separation bag of 3.5 s with both channels: two mcap chunks (rosbags
     closes a chunk at 1 MiB), so a cut file keeps a readable first chunk."""
-    from seal_monitor.bagio import write_scenario_bag
-    from seal_monitor.scenario import Scenario
+    from seal_monitor.bags import write_scenario_bag
+    from seal_monitor.bags.scenario import Scenario
 
     sc = Scenario.from_dict({"duration_s": 3.5, "axial": [{"freq_hz": 389.93,
                                                             "amplitude_m": 120e-6}],

@@ -18,8 +18,8 @@ from rosbags.interfaces import QosTime as QT
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
-from seal_monitor import bagio
-from seal_monitor.bagio import (
+from seal_monitor import bags
+from seal_monitor.bags import (
     ALARM_STATE,
     DIAGNOSTIC_ARRAY,
     GAP_PREDICTION,
@@ -40,8 +40,9 @@ from seal_monitor.bagio import (
     read_scenario,
     write_scenario_bag,
 )
+from seal_monitor.bags import io as bagio
+from seal_monitor.bags.scenario import Scenario, generate_blocks, generate_samples
 from seal_monitor.commands import simulate
-from seal_monitor.scenario import Scenario, generate_blocks, generate_samples
 
 REAL_BAGS = Path(__file__).resolve().parents[2] / "shared" / "real-bags"
 MSG_DIR = Path(__file__).resolve().parents[1] / "msg"
@@ -952,7 +953,7 @@ def test_simulate_other_failures_exit_1(tmp_path, capsys, monkeypatch):
     def broken(*_a, **_k):
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(bagio, "write_scenario_bag", broken)
+    monkeypatch.setattr(bags, "write_scenario_bag", broken)
     assert run_simulate([str(tmp_path / "out"), "--duration", "0.1"]) == 1
     err = capsys.readouterr().err
     assert "No space left on device" in err and "Traceback" not in err

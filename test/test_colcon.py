@@ -60,7 +60,7 @@ def workspace(tmp_path_factory: pytest.TempPathFactory, venv_bin: Path) -> Path:
         pytest.fail(f"colcon build failed ({res.returncode}):\n{res.stdout}\n{res.stderr}{logs}")
     # as a deployment's set-up does: compile the installed copy's numba kernels into its cache
     warm = subprocess.run(
-        _sourced(ws, venv_bin, "python -m seal_monitor.physics.warmup"),
+        _sourced(ws, venv_bin, "python -m seal_monitor.twin.warmup"),
         env=env,
         capture_output=True,
         text=True,

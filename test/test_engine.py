@@ -7,9 +7,10 @@ import pytest
 
 import physics_models as pm
 from jacobian_check import jacobian_mismatch
+from seal_monitor.physics.equilibrium import static_equilibrium
 from seal_monitor.physics.freq import frequency_response, sampled_frequency_response
 from seal_monitor.physics.reference import reference_run
-from seal_monitor.physics.twin import StreamingTwin, static_equilibrium
+from seal_monitor.twin.stream import StreamingTwin
 
 FS = 20000.0
 

@@ -18,10 +18,11 @@ import jacobian_check
 from jacobian_check import jacobian_mismatch
 from seal_monitor.physics import engine as E
 from seal_monitor.physics.chain import GasFilmElement, build_film_table, compile_chain
+from seal_monitor.physics.equilibrium import eval_rhs, static_equilibrium
 from seal_monitor.physics.linear import active_states
 from seal_monitor.physics.presets import build_model, load_preset
 from seal_monitor.physics.reference import reference_run
-from seal_monitor.physics.twin import StreamingTwin, eval_rhs, static_equilibrium
+from seal_monitor.twin.stream import StreamingTwin
 
 FS = 20000.0
 FILM_PRESETS = ("n370", "nc63", "type28sc_stage2", "n370_two_mass")

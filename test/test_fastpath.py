@@ -14,6 +14,7 @@ import pytest
 import physics_models as pm
 from jacobian_check import jacobian_mismatch
 from seal_monitor.physics import engine as E
+from seal_monitor.physics.equilibrium import static_equilibrium
 from seal_monitor.physics.freq import discretise, linearise
 from seal_monitor.physics.linear import (
     active_states,
@@ -22,7 +23,7 @@ from seal_monitor.physics.linear import (
     pack_paths,
 )
 from seal_monitor.physics.reference import reference_run
-from seal_monitor.physics.twin import StreamingTwin, static_equilibrium
+from seal_monitor.twin.stream import StreamingTwin
 
 FS = 20000.0
 FAST_PATH_TOL_M = 2e-9  # documented bound on the fast path's gap deviation (1 nm budget)

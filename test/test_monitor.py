@@ -8,7 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from seal_monitor.monitor import (
+from seal_monitor.physics.presets import PresetError, parse_spec
+from seal_monitor.twin.monitor import (
     ANGLE,
     AXIAL,
     ChannelConfig,
@@ -17,7 +18,6 @@ from seal_monitor.monitor import (
     load_spec,
     setpoints_for,
 )
-from seal_monitor.physics.presets import PresetError, parse_spec
 
 FS = 20000.0
 T0 = 1000.0
@@ -312,7 +312,7 @@ def test_time_budget_shrinks_chunks_to_the_measured_rate_with_the_same_result(n3
     """Under a time budget far below what a 512-sample chunk of the impact case costs, the
     monitor sizes its chunks from the measured processing rate (so one call is not held by a
     long chunk); the result is the one processed without a budget."""
-    import seal_monitor.monitor as M
+    import seal_monitor.twin.monitor as M
 
     def z_imp(k):
         return 150e-6 * np.sin(2 * np.pi * 800.0 * k / FS)

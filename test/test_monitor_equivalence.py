@@ -21,9 +21,9 @@ from collections import deque
 import numpy as np
 import pytest
 
-import seal_monitor.monitor as M
-from seal_monitor import outputs as O
-from seal_monitor.alarms import (
+import seal_monitor.twin.monitor as M
+from seal_monitor.twin import outputs as O
+from seal_monitor.twin.alarms import (
     ANALOG_KINDS,
     AlarmKind,
     AlarmLevel,

@@ -242,7 +242,7 @@ def active_ids(alarms: list) -> set[str]:
 def scenario(axial, angular=(), speed_rpm=0.0, runout_um=0.0, noise_urad=1.0, ramp_s=0.0,
              duration_s=0.3):
     """Rotor motion as the shipped bags' scenarios (20 kHz, stamps from 1.7e9 s)."""
-    from seal_monitor.scenario import Scenario, generate_samples
+    from seal_monitor.bags.scenario import Scenario, generate_samples
 
     sc = Scenario.from_dict({
         "duration_s": duration_s, "sample_rate_hz": FS, "block_s": 0.02, "seed": 1,
@@ -258,7 +258,7 @@ def scenario(axial, angular=(), speed_rpm=0.0, runout_um=0.0, noise_urad=1.0, ra
 def offline(preset: str, t0: float, z: np.ndarray, a: np.ndarray | None, block: int = 1000,
             **cfg):
     """The offline monitor over the same samples: (gap, [(alarm_id, event, t)])."""
-    from seal_monitor.monitor import MonitorConfig, SealMonitor, load_spec
+    from seal_monitor.twin.monitor import MonitorConfig, SealMonitor, load_spec
 
     m = SealMonitor(load_spec(preset), MonitorConfig(use_angle=a is not None, **cfg))
     outs = []
@@ -353,8 +353,8 @@ def test_parameter_files_load_through_rcl_for_every_preset(repo_root, tmp_path, 
     parameter the node declares to the preset's values (in this process: no behaviour)."""
     import rclpy
 
-    from seal_monitor.monitor import load_spec, setpoints_for
     from seal_monitor.ros.node import PARAMS, SealMonitorNode
+    from seal_monitor.twin.monitor import load_spec, setpoints_for
 
     monkeypatch.setenv("ROS_HOME", str(tmp_path))  # the default state file goes there
     for preset in PRESETS:

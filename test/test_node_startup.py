@@ -9,7 +9,7 @@ import subprocess
 import pytest
 import yaml
 
-from seal_monitor.monitor import load_spec
+from seal_monitor.twin.monitor import load_spec
 from test_node import VENV_BIN
 
 pytestmark = pytest.mark.ros

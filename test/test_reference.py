@@ -14,7 +14,7 @@ import pytest
 from seal_monitor.physics.chain import compile_chain
 from seal_monitor.physics.presets import build_model, load_preset
 from seal_monitor.physics.reference import reference_run
-from seal_monitor.physics.twin import StreamingTwin
+from seal_monitor.twin.stream import StreamingTwin
 
 FS = 20000.0
 

@@ -14,8 +14,8 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from seal_monitor.monitor import ANGLE, AXIAL, MonitorConfig, SealMonitor, load_spec
 from seal_monitor.physics.presets import PresetError, parse_spec
+from seal_monitor.twin.monitor import ANGLE, AXIAL, MonitorConfig, SealMonitor, load_spec
 
 FS = 20000.0
 T0 = 500.0

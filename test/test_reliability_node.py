@@ -288,8 +288,8 @@ def test_sigkill_restart_keeps_standing_alarms_then_sigterm_writes_state(ros_env
     rc = restarted.stop(signal.SIGTERM)
     assert rc == 0, restarted.output()[-3000:]
     assert "Traceback" not in restarted.output()
-    from seal_monitor.alarms import AlarmManager
-    from seal_monitor.monitor import load_spec, setpoints_for
+    from seal_monitor.twin.alarms import AlarmManager
+    from seal_monitor.twin.monitor import load_spec, setpoints_for
 
     mgr = AlarmManager("k1", setpoints_for(load_spec("n370")))
     saved = {x.alarm_id: x for x in mgr.load_state(state).alarms}

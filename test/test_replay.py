@@ -144,7 +144,7 @@ def test_replay_into_live_node_gives_the_analysis_alarms_and_gap(name, peer, ros
     assert [t_of(g.header.stamp) for g in peer.gaps] == pytest.approx(
         [res.start_time_s + b for b in res.block_table["t_s"]], abs=1e-6)
     # the same alarms, with the same onsets in measurement time
-    from seal_monitor.alarms import AlarmKind, AlarmLevel
+    from seal_monitor.twin.alarms import AlarmKind, AlarmLevel
 
     raised = [a for a in peer.alarms if a.active]
     live_kinds = {AlarmKind(a.kind).name for a in raised}
@@ -219,7 +219,7 @@ def test_demo_runs_without_stdin_and_with_home_unwritable(tmp_path, ros_env):
     """The README's main job, on short cuts of the two N370 bags (same scenarios, 0.6 s)."""
     import importlib.util
 
-    from seal_monitor.bagio import write_scenario_bag
+    from seal_monitor.bags import write_scenario_bag
 
     spec = importlib.util.spec_from_file_location("make_bags", BAGS.parent / "scripts"
                                                   / "make_bags.py")

@@ -12,7 +12,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from seal_monitor.scenario import (
+from seal_monitor.bags.scenario import (
     DEFAULT_T0_S,
     FRAME_SAMPLES,
     AngularComponent,

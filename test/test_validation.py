@@ -7,8 +7,8 @@ import math
 
 import pytest
 
-from seal_monitor import validation as V
-from seal_monitor.envelope import run_point, safe_frequency
+from seal_monitor.twin import validation as V
+from seal_monitor.twin.envelope import run_point, safe_frequency
 
 
 def test_n370_three_mass_separates_at_800hz_and_hits_the_stop():

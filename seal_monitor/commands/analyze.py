@@ -97,7 +97,7 @@ class _Progress:
 
 def format_summary(r: Any) -> str:
     """The text summary printed on stdout."""
-    from seal_monitor.report import fmt_um, fmt_value  # noqa: PLC0415
+    from seal_monitor.bags.report import fmt_um, fmt_value  # noqa: PLC0415
 
     lines = [f"bags: {', '.join(r.bags)}",
              f"seal: {r.preset}: {r.model}" + (f" (file {r.seal_file})" if r.seal_file else ""),
@@ -136,8 +136,8 @@ def format_summary(r: Any) -> str:
 def run(args: argparse.Namespace) -> int:
     """Analyse, print, write the optional outputs; returns the exit status (see HELP)."""
     try:
-        from seal_monitor import bagio  # noqa: PLC0415
-        from seal_monitor.analysis import analyze_bag  # noqa: PLC0415
+        from seal_monitor import bags  # noqa: PLC0415
+        from seal_monitor.bags.analyze import analyze_bag  # noqa: PLC0415
         from seal_monitor.physics.presets import PresetError  # noqa: PLC0415
     except Exception as err:  # noqa: BLE001 - a broken install is reported, not traced
         _error(f"cannot load the analysis: {type(err).__name__}: {err}")
@@ -153,13 +153,13 @@ def run(args: argparse.Namespace) -> int:
             angle_explicit=args.angle_topic is not None, out=args.out,
             overwrite=args.force, progress=progress,
         )
-    except bagio.BagExists as err:
+    except bags.BagExists as err:
         _error(f"{err} (use --force to overwrite)")
         return EXIT_USAGE
-    except (bagio.BagTopicMissing, bagio.BagTypeMismatch) as err:
+    except (bags.BagTopicMissing, bags.BagTypeMismatch) as err:
         _error(f"{err}. Nothing analysed.")
         return EXIT_ERROR
-    except bagio.BagError as err:
+    except bags.BagError as err:
         _error(str(err))
         return EXIT_ERROR
     except PresetError as err:
@@ -180,7 +180,7 @@ def run(args: argparse.Namespace) -> int:
     status = EXIT_OK
     if args.report:
         try:
-            from seal_monitor.report import write_report  # noqa: PLC0415
+            from seal_monitor.bags.report import write_report  # noqa: PLC0415
 
             files = write_report(result, args.report)
         except Exception as err:  # noqa: BLE001

@@ -126,7 +126,7 @@ class _Watch:
         self._acc[4] += 1
 
     def _on_alarm(self, msg: Any) -> None:
-        from seal_monitor.alarms import AlarmKind, AlarmLevel  # noqa: PLC0415
+        from seal_monitor.twin.alarms import AlarmKind, AlarmLevel  # noqa: PLC0415
 
         self.last_rx = time.monotonic()
         kind = AlarmKind(msg.kind).name
@@ -175,7 +175,7 @@ def _stop(proc: subprocess.Popen) -> int:
 
 def _one_bag(bag: Path, env: dict[str, str], tmp: Path, node: Any, executor: Any,
              rate: float) -> dict[str, Any]:
-    from seal_monitor.bagio import BagSource  # noqa: PLC0415
+    from seal_monitor.bags import BagSource  # noqa: PLC0415
 
     with BagSource(bag) as src:
         desc = src.describe()

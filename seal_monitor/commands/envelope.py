@@ -49,8 +49,8 @@ def run(args: argparse.Namespace) -> int:
     import matplotlib.pyplot as plt
     import numpy as np
 
-    from ..envelope import grid
     from ..physics.presets import PresetError, load_preset
+    from ..twin.envelope import grid
 
     presets = [args.preset] + ([args.compare] if args.compare else [])
     try:

@@ -49,6 +49,6 @@ def run(args: argparse.Namespace) -> int:
 
 def _gap(spec) -> float:
     from ..physics.presets import build_model
-    from ..physics.twin import StreamingTwin
+    from ..twin.stream import StreamingTwin
 
     return StreamingTwin(build_model(spec), use_angle=False).equilibrium_gap_m

@@ -58,7 +58,7 @@ def _error(text: str) -> None:
 def run(args: argparse.Namespace) -> int:
     """Replay; returns the exit status (see HELP)."""
     try:
-        from seal_monitor import bagio  # noqa: PLC0415
+        from seal_monitor import bags  # noqa: PLC0415
         from seal_monitor.ros.replay import (  # noqa: PLC0415
             NoSubscribers,
             ReplayOptions,
@@ -88,10 +88,10 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         rep = replay(opts, log=log)
-    except (bagio.BagTopicMissing, bagio.BagTypeMismatch) as err:
+    except (bags.BagTopicMissing, bags.BagTypeMismatch) as err:
         _error(f"{err}. Nothing replayed.")
         return 1
-    except bagio.BagError as err:
+    except bags.BagError as err:
         _error(str(err))
         return 1
     except NoSubscribers as err:

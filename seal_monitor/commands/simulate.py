@@ -127,7 +127,7 @@ def _number(text: str | None, units: dict[str, float], what: str) -> float | Non
 
 
 def _scenario_from_args(args: argparse.Namespace) -> Any:
-    from seal_monitor.scenario import Scenario, load_scenario  # noqa: PLC0415
+    from seal_monitor.bags.scenario import Scenario, load_scenario  # noqa: PLC0415
 
     base: dict[str, Any] = {"duration_s": 10.0}
     if args.scenario:
@@ -184,13 +184,13 @@ def run(args: argparse.Namespace) -> int:
         _error(str(err))
         return 2
     try:
-        from seal_monitor import bagio  # noqa: PLC0415
-        from seal_monitor.scenario import save_scenario  # noqa: PLC0415
+        from seal_monitor import bags  # noqa: PLC0415
+        from seal_monitor.bags.scenario import save_scenario  # noqa: PLC0415
     except Exception as err:  # noqa: BLE001 - a broken install is reported, not traced
         _error(f"cannot load the bag tools: {type(err).__name__}: {err}")
         return 1
     try:
-        result = bagio.write_scenario_bag(
+        result = bags.write_scenario_bag(
             args.out_bag,
             scenario,
             storage=args.storage,
@@ -198,10 +198,10 @@ def run(args: argparse.Namespace) -> int:
             namespace=args.namespace,
             overwrite=args.force,
         )
-    except (bagio.BagExists, ValueError) as err:
+    except (bags.BagExists, ValueError) as err:
         _error(str(err))
         return 2
-    except bagio.BagError as err:
+    except bags.BagError as err:
         _error(str(err))
         return 1
     except OSError as err:

@@ -23,7 +23,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """0 when every case ran (whatever its verdict)."""
-    from ..validation import run_all
+    from ..twin.validation import run_all
 
     args.out.mkdir(parents=True, exist_ok=True)
     cases = run_all(args.out, figures=not args.no_figures)

@@ -320,6 +320,14 @@ class CompiledChain:
     gap_tol_m: float = 1e-10
     notes: list[str] = field(default_factory=list)
 
+    @property
+    def contact_gap_m(self) -> float:
+        """Gap at which asperity contact of the faces sets in [m]: 4 sigma (combined rms
+        roughness) for a gas-film seal, 0 for a contact seal."""
+        if self.gap_kind != 0 or self.gap_elem < 0:
+            return 0.0
+        return 4.0 * float(self.epar[self.gap_elem][E.P_SIG])
+
     def atol(self, gap_tol_m: float | None = None) -> np.ndarray:
         """Absolute tolerances per state component for a gap accuracy gap_tol_m [m]."""
         tol = self.gap_tol_m if gap_tol_m is None else gap_tol_m

@@ -14,7 +14,7 @@ import numpy as np
 
 from . import engine as E
 from .chain import CompiledChain
-from .twin import eval_rhs, static_equilibrium
+from .equilibrium import eval_rhs, static_equilibrium
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,7 @@ from scipy.integrate import solve_ivp
 
 from . import engine as E
 from .chain import CompiledChain
-from .twin import eval_rhs, static_equilibrium
+from .equilibrium import eval_rhs, static_equilibrium
 
 #: First offset past an event's root estimate [s]: about the precision of solve_ivp's root
 #: finding (brentq with xtol 4 eps) on sample intervals of well under a second.

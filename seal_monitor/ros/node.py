@@ -1,4 +1,5 @@
-"""The live digital-twin node: a thin rclpy adapter over :class:`seal_monitor.monitor.SealMonitor`.
+"""The live digital-twin node: a thin rclpy adapter over
+:class:`seal_monitor.twin.monitor.SealMonitor`.
 
 Topics (relative, so a namespace per seal works): subscribes ``rotor/axial_displacement`` and
 ``rotor/angle`` (Waveform; reliable or best effort, parameter ``qos.reliability``); publishes
@@ -50,10 +51,10 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from seal_monitor_msgs.msg import AlarmState, GapPrediction, SealAlarm, Waveform
 from seal_monitor_msgs.srv import AcknowledgeAlarm, ResetAlarms, ShelveAlarm
 
-from .. import outputs
-from ..alarms import AlarmKind, AlarmLevel, StateFileError, make_alarm_id
-from ..monitor import ChannelConfig, MonitorConfig, SealMonitor, load_spec
 from ..physics.presets import PresetError, list_presets
+from ..twin import outputs
+from ..twin.alarms import AlarmKind, AlarmLevel, StateFileError, make_alarm_id
+from ..twin.monitor import ChannelConfig, MonitorConfig, SealMonitor, load_spec
 
 NODE_NAME = "seal_monitor"
 WORK_BUDGET_S = 0.05  # [s] wall time of processing per executor callback

@@ -1,6 +1,6 @@
 """Replay recorded ``Waveform`` topics into a live ROS 2 graph, as ``ros2 bag play`` would.
 
-:func:`replay` reads one or several bags through :class:`seal_monitor.bagio.BagSource` (merged in
+:func:`replay` reads one or several bags through :class:`seal_monitor.bags.BagSource` (merged in
 receive-time order) and publishes each message's serialized bytes unchanged (CDR; other
 serializations are re-encoded) at the pace of the bag's receive timestamps:
 
@@ -34,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-from ..bagio import (
+from ..bags import (
     WAVEFORM,
     BagSource,
     QosProfile,
@@ -205,7 +205,7 @@ def replay(opts: ReplayOptions, *, log: Callable[[str], None] = print,
            stop: threading.Event | None = None) -> ReplayReport:
     """Publish the bags' Waveform topics live (see the module docstring).
 
-    Raises :class:`seal_monitor.bagio.BagError` (bag problems, before anything is
+    Raises :class:`seal_monitor.bags.BagError` (bag problems, before anything is
     published), :class:`NoSubscribers`, ``ValueError`` (bad options). A bag damaged part-way
     is played as far as it can be read; the report's ``damage`` says what was lost.
     """

@@ -1,6 +1,6 @@
 """The report of ``seal-monitor analyze --report DIR``: figures (matplotlib, Agg) and report.md.
 
-:func:`write_report` takes an :class:`seal_monitor.analysis.AnalysisResult` and writes into DIR:
+:func:`write_report` takes an :class:`seal_monitor.bags.analyze.AnalysisResult` and writes into DIR:
 
 - ``gap.png``: predicted minimum face gap over time (min/max envelope per 10 ms), the alarm
   intervals shaded (ALERT amber, DANGER red), the equilibrium gap and the contact line (4 sigma
@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from .analysis import AlarmEpisode, AnalysisResult, Spectrum, Zoom
+from .analyze import AlarmEpisode, AnalysisResult, Spectrum, Zoom
 
 __all__ = ["write_report", "fmt_value", "fmt_um"]
 

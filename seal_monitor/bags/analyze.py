@@ -1,7 +1,7 @@
 """Offline analysis of a recorded bag through the same monitor the live node runs (no rclpy).
 
 :func:`analyze_bag` streams a bag's ``Waveform`` topics (merged in receive-time order by
-:class:`seal_monitor.bagio.BagSource`) through one :class:`seal_monitor.monitor.SealMonitor`,
+:class:`seal_monitor.bags.BagSource`) through one :class:`seal_monitor.twin.monitor.SealMonitor`,
 exactly as ``seal_monitor/ros/node.py`` feeds it: each axial block goes to ``push_axial``, each
 angle block to ``push_angle``, the outputs they release are published (here: summarised and,
 with ``out``, written to a result bag) with their events, then ``take_events()``, then the
@@ -33,9 +33,10 @@ from typing import Any
 
 import numpy as np
 
-from . import outputs
-from .alarms import AlarmEvent, AlarmKind, EventType, monitored_values
-from .bagio import (
+from ..twin import outputs
+from ..twin.alarms import AlarmEvent, AlarmKind, EventType, monitored_values
+from ..twin.monitor import MonitorConfig, MonitorOutput, SealMonitor, load_spec
+from .io import (
     ALARM_STATE,
     ANGLE_TOPIC,
     AXIAL_TOPIC,
@@ -52,7 +53,6 @@ from .bagio import (
     qualify_topic,
     stamp_to_ns,
 )
-from .monitor import MonitorConfig, MonitorOutput, SealMonitor, load_spec
 
 __all__ = [
     "DEFAULT_PRESET",
@@ -708,19 +708,8 @@ class _ZoomAcc:
 # The analysis
 # ------------------------------------------------------------------------------------------------
 def contact_gap_m(mon: SealMonitor) -> float:
-    """Gap at which asperity contact of the faces sets in: 4 sigma (combined rms roughness)
-    for a gas-film seal, 0 for a contact seal [m]."""
-    cc = mon.twin.cc
-    if cc.gap_kind != 0:
-        return 0.0
-    try:
-        from .physics.engine import P_SIG  # noqa: PLC0415
-
-        return 4.0 * float(cc.epar[cc.gap_elem][P_SIG])
-    except (ImportError, IndexError, AttributeError):
-        ra = math.hypot(float(mon.spec.get("face.stator_ra_m", 0.0)),
-                        float(mon.spec.get("face.rotor_ra_m", 0.0)))
-        return 4.0 * 1.25 * ra
+    """Gap at which asperity contact of the faces sets in [m] (0 for a contact seal)."""
+    return mon.contact_gap_m
 
 
 def _stamp_s(msg: Any) -> float:
@@ -793,7 +782,7 @@ def analyze_bag(
     ``progress(fraction, measurement_s)`` is called now and then; ``on_output`` gets every
     :class:`MonitorOutput` (for tests; the analysis itself keeps none).
 
-    Raises :class:`seal_monitor.bagio.BagError` subclasses for bags it cannot analyse at all
+    Raises :class:`seal_monitor.bags.BagError` subclasses for bags it cannot analyse at all
     (not found, not a bag, nothing readable, topics missing, other message types) and
     ``ValueError`` (``PresetError``) for a bad seal. A bag that is damaged part-way is analysed
     as far as it can be read: the result's ``lost`` / ``damage`` say what was lost.

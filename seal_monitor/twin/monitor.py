@@ -53,6 +53,14 @@ from typing import Any
 
 import numpy as np
 
+from ..physics.presets import (
+    PresetError,
+    SealSpec,
+    alarm_setpoints,
+    build_model,
+    load_preset,
+    load_seal_file,
+)
 from .alarms import (
     AlarmEvent,
     AlarmKind,
@@ -63,15 +71,7 @@ from .alarms import (
     make_alarm_id,
     monitored_values,
 )
-from .physics.presets import (
-    PresetError,
-    SealSpec,
-    alarm_setpoints,
-    build_model,
-    load_preset,
-    load_seal_file,
-)
-from .physics.twin import BlockResult, StreamingTwin
+from .stream import BlockResult, StreamingTwin
 
 AXIAL = "axial"
 ANGLE = "angle"
@@ -557,6 +557,11 @@ class SealMonitor:
     @property
     def equilibrium_gap_m(self) -> float:
         return self.twin.equilibrium_gap_m
+
+    @property
+    def contact_gap_m(self) -> float:
+        """Gap at which asperity contact of the faces sets in [m] (0 for a contact seal)."""
+        return self.twin.cc.contact_gap_m
 
     @property
     def angle_active(self) -> bool:

@@ -15,10 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
+from ..physics.freq import frequency_response, sampled_frequency_response
+from ..physics.presets import build_model, load_preset
 from .envelope import run_point, safe_frequency, vibration
-from .physics.freq import frequency_response, sampled_frequency_response
-from .physics.presets import build_model, load_preset
-from .physics.twin import StreamingTwin
+from .stream import StreamingTwin
 
 FS = 20000.0
 TABLE1_AMP_M = 100e-6  # not given by the paper: chosen so that the onset (eq. 4: 2229 rad/s)
@@ -362,7 +362,7 @@ def _fig_sweep(fig_dir: Path, f3: float, f2: float) -> str:
 # ---------------------------------------------------------------------------- report
 def write_presets_doc(path: Path) -> None:
     """docs/presets.md: every preset parameter with its value and its source."""
-    from .physics.presets import list_presets
+    from ..physics.presets import list_presets
 
     def flat(d, prefix=""):
         for k, v in d.items():

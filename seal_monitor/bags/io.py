@@ -8,7 +8,7 @@ Public API (summary):
 
 - :func:`make_typestore` / :func:`project_typestore`: a rosbags ``Typestore`` (ROS 2 Jazzy) with
   ``seal_monitor_msgs`` registered from the ``.msg`` files (:func:`find_msg_dir`).
-- :func:`write_scenario_bag`: a rosbag2 of a :class:`~seal_monitor.scenario.Scenario`.
+- :func:`write_scenario_bag`: a rosbag2 of a :class:`~seal_monitor.bags.scenario.Scenario`.
 - :class:`BagSource`: opens one or several bags, :meth:`BagSource.describe` lists what they hold,
   :meth:`BagSource.messages` iterates decoded messages merged in receive-time order.
 - :class:`ResultBagWriter`: writes an analysis result bag (mcap).
@@ -53,7 +53,7 @@ from rosbags.rosbag2.metadata import parse_qos
 from rosbags.typesys import Stores, get_types_from_idl, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
-from seal_monitor.scenario import Scenario, generate_blocks
+from .scenario import Scenario, generate_blocks
 
 if sys.version_info >= (3, 14):  # pragma: no cover
     from compression import zstd
@@ -274,7 +274,7 @@ def find_msg_dir() -> Path:
     interface package's ``<sys.prefix>/share/seal_monitor_msgs/msg/``.
     """
     candidates = [
-        Path(__file__).resolve().parent.parent / "msg",
+        Path(__file__).resolve().parents[2] / "msg",
         Path(sys.prefix) / "share" / MSG_PACKAGE / "msg",
     ]
     for cand in candidates:

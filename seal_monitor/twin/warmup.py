@@ -1,5 +1,5 @@
 """Compile the engine's numba kernels into their on-disk cache (``cache=True``), so the node,
-the bag tools and the tests start warm. ``python -m seal_monitor.physics.warmup``; the set-up
+the bag tools and the tests start warm. ``python -m seal_monitor.twin.warmup``; the set-up
 script runs it after installing. Takes 10-60 s on a cold cache, well under a second warm."""
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ import numpy as np
 
 def warm() -> float:
     """Run a short block through every kernel variant the product uses; returns seconds."""
-    from .presets import build_model, load_preset
-    from .twin import StreamingTwin
+    from ..physics.presets import build_model, load_preset
+    from .stream import StreamingTwin
 
     t0 = time.perf_counter()
     t = np.arange(200) / 20000.0
