@@ -127,105 +127,13 @@ def alarm_state(st: StandingAlarms) -> dict[str, Any]:
     }
 
 
-OK, WARN, ERROR, STALE = 0, 1, 2, 3
-
-#: Per-channel keys of /diagnostics, in this order (all plain numbers, booleans or text).
-CHANNEL_KEYS = (
-    "samples_received", "samples_processed", "samples_rejected", "samples_queued",
-    "samples_missing", "samples_invalid", "samples_duplicate", "samples_block_rejected",
-    "samples_shed", "samples_model_fault", "samples_disabled", "samples_rejected_window",
-    "accounted", "blocks", "blocks_rejected", "sample_rate_hz", "measured_sample_rate_hz",
-    "nominal_sample_rate_hz", "block_rate_hz", "nominal_block_rate_hz", "age_s", "stale",
-    "flatlined", "rate_changes", "time_jumps_back", "time_jumps_forward", "first_stamp_s",
-    "last_stamp_s", "last_problem",
-)
-
-
-def _rate_problem(c: dict[str, Any]) -> str:
-    nom = c.get("nominal_sample_rate_hz") or 0.0
-    fs = c.get("sample_rate_hz", math.nan)
-    if nom > 0 and math.isfinite(fs) and abs(fs - nom) > 0.01 * nom:
-        return f"sample rate {fs:g} Hz, configured {nom:g} Hz"
-    nb = c.get("nominal_block_rate_hz") or 0.0
-    br = c.get("block_rate_hz", math.nan)
-    if nb > 0 and math.isfinite(br) and abs(br - nb) > 0.2 * nb:
-        return f"block rate {br:.3g} Hz, configured {nb:g} Hz"
-    return ""
-
-
 def diagnostics(mon: SealMonitor, t_s: float, node_name: str = "seal_monitor",
                 extra: dict[str, Any] | None = None, reset_window: bool = False
                 ) -> dict[str, Any]:
     """diagnostic_msgs/DiagnosticArray: a status per input channel and one for the twin,
     hardware_id = seal_id, numbers as plain key/values (``extra`` goes into the twin's).
-    ``reset_window`` starts a new window for the windowed values (once per period)."""
-    d = mon.diagnostics(reset_window=reset_window)
-    sid = mon.config.seal_id
-    statuses = []
-    for ch in ("axial", "angle"):
-        c = d[ch]
-        rate = _rate_problem(c)
-        if ch == "angle" and not c.get("enabled", True):
-            level, msg = OK, "angle input disabled (use_angle false): twin runs axial-only"
-        elif c["stale"] or c["flatlined"]:
-            level = ERROR if ch == "axial" else WARN
-            msg = c["last_problem"] or "stale"
-            if ch == "angle":
-                msg += ": twin runs axial-only"
-        elif c["samples_received"] == 0:
-            if ch == "angle":
-                level, msg = OK, "no angle input: twin runs axial-only"
-            elif d["angle"]["samples_received"]:
-                level, msg = ERROR, "no axial data while the angle stream flows"
-            else:
-                level, msg = STALE, "no data received yet"
-        elif c.get("samples_rejected_window") and c["last_problem"]:
-            level, msg = WARN, c["last_problem"]
-        elif rate:
-            level, msg = WARN, rate
-        else:
-            level, msg = OK, "OK"
-        statuses.append({
-            "level": bytes([level]), "name": f"{node_name}: {ch} input", "message": msg,
-            "hardware_id": sid, "values": _kv({k: c.get(k, math.nan) for k in CHANNEL_KEYS}
-                                              | ({"skew_s": c.get("skew_s", math.nan)}
-                                                 if ch == "angle" else {})),
-        })
-    tw = d["twin"]
-    level = OK
-    msg = f"{tw['mode']}, {tw['model']}"
-    reasons = mon.fault_reasons()
-    if mon.alarms.is_active("MODEL_FAULT.DANGER") or "MODEL_FAULT.DANGER" in reasons:
-        level, msg = ERROR, f"{msg}; model fault: the twin could not advance"
-    if tw["load_shedding"]:
-        level = max(level, WARN)
-        msg = f"{msg}; load shedding: {tw['samples_shed_window']} samples shed"
-    if tw["reinitialisations_window"]:
-        level = max(level, WARN)
-        msg = f"{msg}; re-initialised: {tw['last_reinit_reason']}"
-    if extra and extra.get("state_file_error"):
-        level = max(level, WARN)
-        msg = f"{msg}; {extra['state_file_error']} (alarms would not survive a restart)"
-    st = mon.alarms.standing()
-    tvals = dict(tw)
-    tvals["standing_alarms"] = len(st.alarms)
-    tvals["first_out"] = st.first_out_id
-    tvals["fault_reasons"] = "; ".join(f"{k}: {','.join(v)}" for k, v in reasons.items())
-    if extra:
-        tvals.update(extra)
-    statuses.append({"level": bytes([level]), "name": f"{node_name}: twin", "message": msg,
-                     "hardware_id": sid, "values": _kv(tvals)})
-    return {"header": header(t_s), "status": statuses}
+    ``reset_window`` starts a new window for the windowed values (once per period).
+    The standard tasks of :mod:`seal_monitor.twin.diagnostics`."""
+    from .diagnostics import compose, standard_tasks
 
-
-def _kv(d: dict[str, Any]) -> list[dict[str, str]]:
-    out = []
-    for k, v in d.items():
-        if isinstance(v, (bool, np.bool_)):
-            s = "true" if v else "false"
-        elif isinstance(v, (float, np.floating)):
-            s = f"{float(v):.9g}"
-        else:
-            s = str(v)
-        out.append({"key": k, "value": s})
-    return out
+    return compose(mon, t_s, node_name, standard_tasks(extra), reset_window=reset_window)
