@@ -353,7 +353,8 @@ def test_parameter_files_load_through_rcl_for_every_preset(repo_root, tmp_path, 
     parameter the node declares to the preset's values (in this process: no behaviour)."""
     import rclpy
 
-    from seal_monitor.ros.node import PARAMS, SealMonitorNode
+    from seal_monitor.ros.node import SealMonitorNode
+    from seal_monitor.ros.params import PARAMS
     from seal_monitor.twin.monitor import load_spec, setpoints_for
 
     monkeypatch.setenv("ROS_HOME", str(tmp_path))  # the default state file goes there

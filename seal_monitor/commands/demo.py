@@ -11,7 +11,6 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections import Counter
 from pathlib import Path
 from typing import Any
 
@@ -59,100 +58,14 @@ def _um(x: float) -> str:
     return "-" if not math.isfinite(x) else f"{x * 1e6:.3f} um"
 
 
-class _Watch:
-    """The demo's own subscriber: gap statistics per second, alarm events as they come."""
-
-    def __init__(self, node: Any, t0_s: float) -> None:
-        from rclpy.qos import (  # noqa: PLC0415
-            DurabilityPolicy,
-            HistoryPolicy,
-            QoSProfile,
-            ReliabilityPolicy,
-        )
-        from seal_monitor_msgs.msg import GapPrediction, SealAlarm  # noqa: PLC0415
-
-        self.t0 = t0_s
-        self.blocks = 0
-        self.samples = 0
-        self.gap_min = math.inf
-        self.gap_max = -math.inf
-        self.alarms: Counter[str] = Counter()
-        self.events: list[str] = []
-        self._sec: int | None = None
-        self._acc = [math.inf, -math.inf, 0.0, 0, 0]  # min, max, sum, n, blocks
-        deep = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST,
-                          reliability=ReliabilityPolicy.RELIABLE,
-                          durability=DurabilityPolicy.VOLATILE)
-        self.subs = [node.create_subscription(GapPrediction, "/seal/gap", self._on_gap, deep),
-                     node.create_subscription(SealAlarm, "/seal/alarms", self._on_alarm, deep)]
-        self.last_rx = time.monotonic()
-
-    @staticmethod
-    def _t(stamp: Any) -> float:
-        return stamp.sec + stamp.nanosec * 1e-9
-
-    def _flush_second(self) -> None:
-        if self._sec is None or self._acc[4] == 0:
-            return
-        mn, mx, sm, n, nb = self._acc
-        if n:
-            _out(f"  t={self._sec:3d}-{self._sec + 1:<3d}s  gap min {_um(mn)}  mean "
-                 f"{_um(sm / n)}  max {_um(mx)}  ({nb} blocks)")
-        else:
-            _out(f"  t={self._sec:3d}-{self._sec + 1:<3d}s  no gap predicted ({nb} blocks)")
-        self._acc = [math.inf, -math.inf, 0.0, 0, 0]
-
-    def _on_gap(self, msg: Any) -> None:
-        import numpy as np  # noqa: PLC0415
-
-        self.last_rx = time.monotonic()
-        g = np.frombuffer(msg.gap_m, np.float64) if not isinstance(msg.gap_m, list) \
-            else np.asarray(msg.gap_m, float)
-        self.blocks += 1
-        self.samples += g.size
-        sec = int(math.floor(self._t(msg.header.stamp) - self.t0 + 1e-9))
-        if self._sec is not None and sec != self._sec:
-            self._flush_second()
-        self._sec = sec
-        f = g[np.isfinite(g)]
-        if f.size:
-            a = self._acc
-            a[0] = min(a[0], float(f.min()))
-            a[1] = max(a[1], float(f.max()))
-            a[2] += float(f.sum())
-            a[3] += int(f.size)
-            self.gap_min = min(self.gap_min, float(f.min()))
-            self.gap_max = max(self.gap_max, float(f.max()))
-        self._acc[4] += 1
-
-    def _on_alarm(self, msg: Any) -> None:
-        from seal_monitor.twin.alarms import AlarmKind, AlarmLevel  # noqa: PLC0415
-
-        self.last_rx = time.monotonic()
-        kind = AlarmKind(msg.kind).name
-        level = AlarmLevel(msg.level).name
-        what = "RAISED " if msg.active else "CLEARED"
-        if msg.active:
-            self.alarms[f"{kind} {level}"] += 1
-        t = self._t(msg.header.stamp) - self.t0
-        line = (f"  ALARM {what} t={t:.4f} s  {kind} {level}  value "
-                f"{msg.value:.4g} {msg.unit}".rstrip() + f"  ({msg.text})")
-        self.events.append(line)
-        _out(line)
-
-    def finish(self) -> None:
-        self._flush_second()
-
-
-def _wait(cond: Any, timeout_s: float, node: Any, executor: Any, what: str,
-          alive: Any = None) -> None:
+def _wait(cond: Any, timeout_s: float, graph: Any, what: str, alive: Any = None) -> None:
     deadline = time.monotonic() + timeout_s
     while not cond():
         if alive is not None and not alive():
             raise DemoError(f"{what}: the process ended")
         if time.monotonic() > deadline:
             raise DemoError(f"{what}: not done after {timeout_s:g} s")
-        executor.spin_once(timeout_sec=0.05)
+        graph.spin_once(0.05)
 
 
 def _tail(path: Path, n: int = 15) -> str:
@@ -173,13 +86,14 @@ def _stop(proc: subprocess.Popen) -> int:
     return int(proc.returncode)
 
 
-def _one_bag(bag: Path, env: dict[str, str], tmp: Path, node: Any, executor: Any,
+def _one_bag(bag: Path, env: dict[str, str], tmp: Path, graph: Any,
              rate: float) -> dict[str, Any]:
-    from seal_monitor.bags import BagSource  # noqa: PLC0415
+    from seal_monitor.bags import BagSource
+    from seal_monitor.twin.names import AXIAL_TOPIC
 
     with BagSource(bag) as src:
         desc = src.describe()
-        axial = src.check_topics(["rotor/axial_displacement"], msgtype="Waveform")[0]
+        axial = src.check_topics([AXIAL_TOPIC], msgtype="Waveform")[0]
         blocks = src.topics[axial].count or 0
         scenario = desc.scenario
     t0 = scenario.t0_s if scenario is not None else (desc.start_ns or 0) / 1e9
@@ -198,13 +112,10 @@ def _one_bag(bag: Path, env: dict[str, str], tmp: Path, node: Any, executor: Any
              "-p", "state_file:=none", "-p", "max_latency_s:=3600.0",
              "-p", "channel_skew_s:=10.0"],
             env=env, stdin=subprocess.DEVNULL, stdout=logf, stderr=subprocess.STDOUT)
-    watch = _Watch(node, t0)
+    watch = graph.watch(t0)
     replay_proc = None
     try:
-        _wait(lambda: node.count_publishers("/seal/gap") >= 1
-              and node.count_subscribers("/rotor/axial_displacement") >= 1
-              and all(s.get_publisher_count() >= 1 for s in watch.subs[:1]),
-              NODE_START_TIMEOUT_S, node, executor, "starting the node",
+        _wait(lambda: graph.node_is_up(watch), NODE_START_TIMEOUT_S, graph, "starting the node",
               alive=lambda: proc.poll() is None)
         _out("   node up; replaying with /clock")
         replay_proc = subprocess.Popen(
@@ -214,7 +125,7 @@ def _one_bag(bag: Path, env: dict[str, str], tmp: Path, node: Any, executor: Any
             stderr=subprocess.STDOUT, text=True)
         deadline_rx = time.monotonic() + NO_PROGRESS_TIMEOUT_S
         while watch.blocks < blocks:
-            executor.spin_once(timeout_sec=0.05)
+            graph.spin_once(0.05)
             if proc.poll() is not None:
                 raise DemoError(f"the node ended (status {proc.returncode}) after "
                                 f"{watch.blocks} of {blocks} blocks")
@@ -228,7 +139,7 @@ def _one_bag(bag: Path, env: dict[str, str], tmp: Path, node: Any, executor: Any
                                 f"({watch.blocks} of {blocks} blocks)")
         end = time.monotonic() + 1.0  # late alarm events of the last block
         while time.monotonic() < end:
-            executor.spin_once(timeout_sec=0.05)
+            graph.spin_once(0.05)
         watch.finish()
         out, _ = replay_proc.communicate(timeout=30)
         summary = [ln for ln in out.splitlines() if ln.startswith("replay ")]
@@ -243,8 +154,7 @@ def _one_bag(bag: Path, env: dict[str, str], tmp: Path, node: Any, executor: Any
         sys.stderr.write(f"{PROG}: node log ({node_log}):\n{_tail(node_log)}\n")
         raise
     finally:
-        for s in watch.subs:
-            node.destroy_subscription(s)
+        graph.unwatch(watch)
     rc = _stop(proc)
     if rc != 0:
         raise DemoError(f"the node exited with status {rc}:\n{_tail(node_log)}")
@@ -264,7 +174,7 @@ def run(args: argparse.Namespace) -> int:
     if not args.rate > 0:
         print(f"{PROG}: error: --rate must be > 0", file=sys.stderr)
         return 2
-    from seal_monitor.ros.env import claim_domain_id, isolated_dds_env  # noqa: PLC0415
+    from seal_monitor.ros.env import claim_domain_id, isolated_dds_env
 
     tmp = Path(tempfile.mkdtemp(prefix="seal_monitor_demo_"))
     claim = claim_domain_id()
@@ -275,19 +185,14 @@ def run(args: argparse.Namespace) -> int:
     os.environ.update(env)
     _out(f"seal-monitor demo: ROS domain {claim.domain_id} (localhost only), logs in {tmp} "
          "(kept only if the demo fails)")
-    import rclpy  # noqa: PLC0415
-    from rclpy.executors import SingleThreadedExecutor  # noqa: PLC0415
+    from seal_monitor.ros.demo import DemoGraph
 
-    context = rclpy.Context()
-    rclpy.init(args=["seal_monitor_demo"], context=context)
-    node = rclpy.create_node("seal_monitor_demo", context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
+    graph = DemoGraph()
     results = []
     t_start = time.monotonic()
     try:
         for bag in bags:
-            results.append(_one_bag(bag, env, tmp, node, executor, args.rate))
+            results.append(_one_bag(bag, env, tmp, graph, args.rate))
     except DemoError as err:
         print(f"{PROG}: error: {err}", file=sys.stderr)
         return 1
@@ -295,9 +200,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"{PROG}: interrupted", file=sys.stderr)
         return 130
     finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
+        graph.close()
         claim.release()
     shutil.rmtree(tmp, ignore_errors=True)
     _out(f"\n== summary ({time.monotonic() - t_start:.1f} s)")

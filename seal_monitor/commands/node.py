@@ -15,9 +15,6 @@ services seal/alarm/acknowledge, seal/alarm/reset and seal/alarm/shelve. Paramet
   seal-monitor node --ros-args --params-file seal_monitor/params/n370.yaml
 Stops cleanly (alarm state written, exit 0) on SIGINT or SIGTERM."""
 
-NODE_NAME = "seal_monitor"
-
-
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """No options of its own: ROS arguments go after ``--ros-args``."""
 

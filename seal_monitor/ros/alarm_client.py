@@ -11,12 +11,18 @@ from dataclasses import dataclass, field
 import rclpy
 from seal_monitor_msgs.srv import AcknowledgeAlarm, ResetAlarms, ShelveAlarm
 
+from ..twin.names import ACK_SERVICE, RESET_SERVICE, SHELVE_SERVICE
+
+__all__ = ["SERVICES", "ALARM_NODE_NAME", "CallResult", "call", "full_name"]
+
 #: action -> (service name relative to the seal's namespace, service type)
 SERVICES = {
-    "ack": ("seal/alarm/acknowledge", AcknowledgeAlarm),
-    "reset": ("seal/alarm/reset", ResetAlarms),
-    "shelve": ("seal/alarm/shelve", ShelveAlarm),
+    "ack": (ACK_SERVICE, AcknowledgeAlarm),
+    "reset": (RESET_SERVICE, ResetAlarms),
+    "shelve": (SHELVE_SERVICE, ShelveAlarm),
 }
+#: The client's node name (``_<pid>`` appended).
+ALARM_NODE_NAME = "seal_monitor_alarm"
 
 
 def full_name(ns: str, relative: str) -> str:
@@ -52,9 +58,9 @@ def call(action: str, ns: str, alarm_id: str, *, duration_s: float | None = None
             return CallResult(False, "", error=f"duration must be finite, got {duration_s}")
     rel, srv_type = SERVICES[action]
     name = full_name(ns, rel)
-    rclpy.init(args=["seal_monitor_alarm", *(ros_args or [])])
+    rclpy.init(args=[ALARM_NODE_NAME, *(ros_args or [])])
     try:
-        node = rclpy.create_node(f"seal_monitor_alarm_{os.getpid()}")
+        node = rclpy.create_node(f"{ALARM_NODE_NAME}_{os.getpid()}")
         try:
             client = node.create_client(srv_type, name)
             deadline = time.monotonic() + timeout_s

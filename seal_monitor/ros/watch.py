@@ -1,29 +1,37 @@
 """A live console for one or more seals: the standing alarms on start (latched topic), each
-alarm event as it arrives, and a line a second of gap statistics per seal."""
+alarm event as it arrives, and a line a second of gap statistics per seal
+(``seal-monitor watch``: :func:`run_watch`)."""
 
 from __future__ import annotations
 
 import math
+import os
+import signal
 import sys
 import time
 from dataclasses import dataclass, field
-from typing import TextIO
+from typing import Any, TextIO
 
+import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 from seal_monitor_msgs.msg import AlarmState, GapPrediction, SealAlarm
 
+from ..twin.names import ALARMS_TOPIC, GAP_TOPIC, STATE_TOPIC
 from .alarm_client import full_name
+from .messages import stamp_s
+from .qos import latched_profile, output_profile
+
+__all__ = ["KIND_NAMES", "WATCH_NODE_NAME", "SealView", "Watcher", "format_alarm", "run_watch",
+           "stamp_s"]
+
+#: The console's node name (``_<pid>`` appended by :func:`run_watch`).
+WATCH_NODE_NAME = "seal_monitor_watch"
 
 KIND_NAMES = {1: "FACE_CONTACT", 2: "LOW_GAP", 3: "ROTOR_RING_SEPARATION",
               4: "STATOR_RING_SEPARATION", 5: "GAP_OPENING", 6: "SENSOR_FAULT",
               7: "MODEL_FAULT"}
-
-
-def stamp_s(stamp) -> float:
-    """builtin_interfaces/Time in seconds."""
-    return stamp.sec + stamp.nanosec * 1e-9
 
 
 def _num(x: float, scale: float = 1.0, fmt: str = ".3f") -> str:
@@ -69,6 +77,7 @@ class SealView:
     lines: list[str] = field(default_factory=list)
 
     def reset_window(self) -> None:
+        """Start a new statistics window."""
         self.blocks = self.samples = self.rejected = self.gap_n = 0
         self.gap_min_m, self.gap_max_m, self.gap_sum_m = math.inf, -math.inf, 0.0
 
@@ -77,36 +86,36 @@ class Watcher(Node):
     """Subscribes seal/gap, seal/alarms and seal/alarm_state of each namespace and prints."""
 
     def __init__(self, namespaces: list[str], out: TextIO | None = None,
-                 period_s: float = 1.0, name: str = "seal_monitor_watch") -> None:
+                 period_s: float = 1.0, name: str = WATCH_NODE_NAME) -> None:
         super().__init__(name)
         self.out = out or sys.stdout
         self.views = {ns: SealView(ns) for ns in namespaces}
-        rel = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST,
-                         reliability=ReliabilityPolicy.RELIABLE)
-        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        rel = output_profile()
+        latched = latched_profile()
         for ns, view in self.views.items():
-            self.create_subscription(GapPrediction, full_name(ns, "seal/gap"),
+            self.create_subscription(GapPrediction, full_name(ns, GAP_TOPIC),
                                      lambda m, v=view: self._on_gap(v, m), rel)
-            self.create_subscription(SealAlarm, full_name(ns, "seal/alarms"),
+            self.create_subscription(SealAlarm, full_name(ns, ALARMS_TOPIC),
                                      lambda m, v=view: self._on_alarm(v, m), rel)
-            self.create_subscription(AlarmState, full_name(ns, "seal/alarm_state"),
+            self.create_subscription(AlarmState, full_name(ns, STATE_TOPIC),
                                      lambda m, v=view: self._on_state(v, m), latched)
         self.started = False
         self._timer = self.create_timer(period_s, self._on_period,
                                         clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def say(self, text: str) -> None:
+        """Print one line on the console's output."""
         print(text, file=self.out, flush=True)
 
     def label(self, view: SealView) -> str:
+        """How the seal is named in each line (its namespace; "seal" for a lone root one)."""
         return view.ns if len(self.views) > 1 or view.ns not in ("", "/") else "seal"
 
     # ---------------------------------------------------------------- discovery
     def found(self) -> list[str]:
         """Namespaces whose node publishes its alarm state."""
         return [ns for ns in self.views
-                if self.count_publishers(full_name(ns, "seal/alarm_state")) > 0]
+                if self.count_publishers(full_name(ns, STATE_TOPIC)) > 0]
 
     def ready(self) -> bool:
         """Every seal found and its standing alarms received (the latched topic)."""
@@ -182,3 +191,43 @@ class Watcher(Node):
                 f"{view.samples} samples, {view.rejected} rejected  {mode}  "
                 f"standing alarms {standing}")
             view.reset_window()
+
+
+def run_watch(namespaces: list[str], *, timeout_s: float, duration_s: float, period_s: float,
+              ros_args: list[str] | None = None) -> int:
+    """Watch the seals' nodes in ``namespaces`` until SIGINT/SIGTERM or for ``duration_s``
+    [s] (0: until stopped); a line of gap statistics every ``period_s`` [s]. Returns 1 when a
+    node was not found within ``timeout_s`` [s], else 0."""
+    stop: list[int] = []
+
+    def on_signal(signum: int, _frame: Any) -> None:
+        stop.append(signum)
+
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    rclpy.init(args=[WATCH_NODE_NAME, *(ros_args or [])],
+               signal_handler_options=SignalHandlerOptions.NO)
+    node = None
+    try:
+        node = Watcher(namespaces, period_s=period_s, name=f"{WATCH_NODE_NAME}_{os.getpid()}")
+        deadline = time.monotonic() + timeout_s
+        while not stop and not node.ready() and time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        missing = [ns for ns in namespaces if ns not in node.found()]
+        if missing and not stop:
+            print(f"seal-monitor watch: no seal_monitor node found in {', '.join(missing)} "
+                  f"within {timeout_s:g} s (namespace, ROS_DOMAIN_ID?)", file=sys.stderr)
+            return 1
+        for view in node.views.values():
+            if view.state is None:
+                node.say(f"[{node.label(view)}] standing alarms not received yet")
+        node.start()
+        end = time.monotonic() + duration_s if duration_s > 0 else float("inf")
+        while not stop and time.monotonic() < end:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        return 0
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+        for s, h in old.items():
+            signal.signal(s, h)

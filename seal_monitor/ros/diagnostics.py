@@ -1,0 +1,72 @@
+"""The node's /diagnostics: the dict-level statuses of the twin (one per input channel, one
+for the twin itself) wrapped into ``diagnostic_msgs/DiagnosticArray``.
+
+The statuses are composed from per-channel tasks in the twin layer (shared with the offline
+``analyze``, which writes the same array into its result bag), as ``diagnostic_updater``
+composes its tasks into one array; this module adds what only the node knows (state file,
+QoS, executor load, uptime) to the twin's status and converts to messages.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+from ..twin import outputs
+from ..twin.monitor import SealMonitor
+from .messages import fill
+
+__all__ = ["diagnostic_status", "diagnostic_array", "NodeDiagnostics"]
+
+
+def diagnostic_status(s: dict[str, Any]) -> DiagnosticStatus:
+    """One ``DiagnosticStatus`` from its dict (level as one byte, values as key/value text)."""
+    st = DiagnosticStatus(level=s["level"], name=s["name"], message=s["message"],
+                          hardware_id=s["hardware_id"])
+    st.values = [KeyValue(key=kv["key"], value=kv["value"]) for kv in s["values"]]
+    return st
+
+
+def diagnostic_array(d: dict[str, Any]) -> DiagnosticArray:
+    """A ``DiagnosticArray`` from its dict (``header`` and ``status``)."""
+    msg = DiagnosticArray()
+    fill(msg.header, d["header"])
+    msg.status = [diagnostic_status(s) for s in d["status"]]
+    return msg
+
+
+class NodeDiagnostics:
+    """What the node adds to the twin's status, and the array once per period.
+
+    ``t_wall0`` [s, monotonic] is when the node began to start (``uptime_s`` counts from
+    it); ``callback_max_s`` [s] is the longest executor callback since the last array (the node
+    records it with :meth:`record_callback`).
+    """
+
+    def __init__(self, monitor: SealMonitor, node_name: str, qos_reliability: str,
+                 t_wall0: float) -> None:
+        self._monitor = monitor
+        self._node_name = node_name
+        self._qos_reliability = qos_reliability
+        self._t_wall0 = t_wall0  # [s] monotonic clock when the node began to start
+        self.callback_max_s = 0.0
+
+    def record_callback(self, duration_s: float) -> None:
+        """An executor callback took ``duration_s`` [s]."""
+        if duration_s > self.callback_max_s:
+            self.callback_max_s = duration_s
+
+    def array(self, t_s: float, state_file: str, state_file_error: str) -> DiagnosticArray:
+        """The DiagnosticArray stamped ``t_s`` [s, node clock]; starts a new window."""
+        extra = {
+            "state_file": state_file or "none",
+            "state_file_error": state_file_error,
+            "qos_reliability": self._qos_reliability,
+            "callback_max_s": self.callback_max_s,
+            "uptime_s": time.monotonic() - self._t_wall0,
+        }
+        self.callback_max_s = 0.0
+        return diagnostic_array(outputs.diagnostics(self._monitor, t_s, self._node_name,
+                                                    extra=extra, reset_window=True))
