@@ -28,6 +28,7 @@ COMMANDS: dict[str, str] = {
     "node": "run the live digital-twin ROS 2 node (also installed as seal_monitor_node)",
     "simulate": "generate synthetic rotor-motion scenarios and write them to a bag",
     "analyze": "run the twin offline over a recorded bag and report gap and alarms",
+    "fleet": "analyse many seals over many bags on Dask: fleet table, trend, risk report",
     "replay": "publish a recorded bag's waveforms over DDS, as the probes would",
     "presets": "list and show the shipped seal presets",
     "validate": "check a preset or parameter file before it is used",
