@@ -35,6 +35,7 @@ COMMANDS: dict[str, str] = {
     "envelope": "compute the operating envelope (safe rotor motion) of a seal",
     "watch": "print predicted gap and alarms from a running node as they arrive",
     "alarm": "acknowledge, shelve or reset alarms of a running node",
+    "opcua": "serve running nodes' gap, status and alarms over OPC UA (Alarms & Conditions)",
     "demo": "replay a shipped bag into the live node and watch the results",
 }
 
