@@ -22,7 +22,9 @@ import numpy as np
 import pytest
 
 import seal_monitor.twin.monitor as M
+from seal_monitor.twin import advance as D
 from seal_monitor.twin import outputs as O
+from seal_monitor.twin import results as R
 from seal_monitor.twin.alarms import (
     ANALOG_KINDS,
     AlarmKind,
@@ -88,10 +90,10 @@ def _eager_lazy_begin(self):
 
 def _slow_paths(mp: pytest.MonkeyPatch) -> None:
     mp.setattr(M._AngleBuffer, "sample", _ref_sample)
-    mp.setattr(M.SealMonitor, "_convert_valid", _ref_convert_valid)
-    mp.setattr(M.SealMonitor, "_quiet", lambda self, keys: False)
-    mp.setattr(M, "_finite_stats", _ref_finite_stats)
-    mp.setattr(M, "_lohi_finite", _ref_lohi_finite)
+    mp.setattr(M.InputChecks, "convert_valid", _ref_convert_valid)
+    mp.setattr(M.Faults, "quiet", lambda self, keys: False)
+    mp.setattr(R, "_finite_stats", _ref_finite_stats)
+    mp.setattr(D, "_lohi_finite", _ref_lohi_finite)
     mp.setattr(M.MonitorOutput, "_stats", _ref_output_stats)
     mp.setattr(AlarmManager, "update_increasing", AlarmManager.update)
     mp.setattr(AlarmManager, "_make_plan", _ref_make_plan)
@@ -505,7 +507,7 @@ def test_validity_read_off_the_raw_samples():
     for sub in (x, x[[0, 1, 2, 3, 5, 11]]):
         with warnings.catch_warnings():
             warnings.simplefilter("error")
-            z, valid = m._convert_valid(M.AXIAL, sub.copy())
+            z, valid = m.inputs.convert_valid(M.AXIAL, sub.copy())
         zr, vr = _ref_convert_valid(m, M.AXIAL, sub.copy())
         assert valid.tobytes() == vr.tobytes()
         assert z.tobytes() == zr.tobytes()

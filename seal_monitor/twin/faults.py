@@ -1,0 +1,166 @@
+"""SENSOR_FAULT and MODEL_FAULT: the reasons behind each state alarm, and the detection of
+the sensor faults of a block (invalid samples, flat-lined probe, no usable sample).
+
+A state alarm's condition stands while any of its reasons does (a reason is a short word:
+"invalid", "stale", "flatline", "engine", ...); the alarm manager is told only when the
+condition changes.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from .alarms import AlarmEvent, AlarmKind, AlarmLevel, AlarmManager, make_alarm_id
+from .config import MonitorConfig
+from .inputs import ANGLE, AXIAL, ChannelStats
+
+__all__ = ["ALERT", "ANGLE_FAULTS", "AXIAL_FAULTS", "DANGER", "MODEL_FAULTS", "Faults"]
+
+ALERT = AlarmLevel.ALERT
+DANGER = AlarmLevel.DANGER
+FaultKey = tuple[AlarmKind, AlarmLevel, str]
+# the state alarms (kind, level, channel) behind groups of fault reasons
+AXIAL_FAULTS: tuple[FaultKey, ...] = (
+    (AlarmKind.SENSOR_FAULT, ALERT, AXIAL), (AlarmKind.SENSOR_FAULT, DANGER, AXIAL))
+ANGLE_FAULTS: tuple[FaultKey, ...] = ((AlarmKind.SENSOR_FAULT, ALERT, ANGLE),)
+MODEL_FAULTS: tuple[FaultKey, ...] = (
+    (AlarmKind.MODEL_FAULT, DANGER, ""), (AlarmKind.MODEL_FAULT, ALERT, ""))
+
+
+class Faults:
+    """The reasons of the state alarms of one monitor, and sensor fault detection.
+
+    alarms: the monitor's alarm manager; stats: its channel counters; fault_time: maps a
+    requested stamp (maybe not a number) onto the time [s] to stamp a fault with.
+    """
+
+    def __init__(self, config: MonitorConfig, alarms: AlarmManager,
+                 stats: dict[str, ChannelStats], fault_time: Callable[[Any], float]) -> None:
+        self.config = config
+        self.alarms = alarms
+        self.stats = stats
+        self._fault_time = fault_time
+        self._faults: dict[tuple[int, int, str], set[str]] = {}
+        # (kind, level, channel) -> (its reasons in _faults, alarm id)
+        self._fault_ids: dict[FaultKey, tuple[set[str], str]] = {}
+        self._fault_gen = 0  # increases on every change of a reason set
+        self._quiet_seen: dict[tuple, tuple] = {}  # see quiet
+        # per channel: (measurement time [s] the samples began to be identical, their value)
+        self.flat = {AXIAL: (math.nan, math.nan), ANGLE: (math.nan, math.nan)}
+
+    def set(self, kind: AlarmKind, level: AlarmLevel, ch: str, reason: str, active: bool,
+            t_s: float, text: str) -> list[AlarmEvent]:
+        """Set or clear one reason of a state alarm at t_s [s]; its condition stands while
+        any reason does. The alarm manager is told only when its condition changes (a
+        condition restored from a state file is cleared by the first good data too)."""
+        ent = self._fault_ids.get((kind, level, ch))
+        if ent is None:
+            ent = self._entry(kind, level, ch)
+        reasons, aid = ent
+        if active:
+            if reason not in reasons:
+                reasons.add(reason)
+                self._fault_gen += 1
+        elif reason in reasons:
+            reasons.discard(reason)
+            self._fault_gen += 1
+        want = bool(reasons)
+        if want == self.alarms.condition(aid):
+            return []
+        return self.alarms.set_state(kind, level, want, self._fault_time(t_s),
+                                     text, channel=ch)
+
+    def _entry(self, kind: AlarmKind, level: AlarmLevel, ch: str) -> tuple[set[str], str]:
+        ent = (self._faults.setdefault((int(kind), int(level), ch), set()),
+               make_alarm_id(kind, level, ch))
+        self._fault_ids[(kind, level, ch)] = ent
+        return ent
+
+    def quiet(self, keys: tuple[FaultKey, ...]) -> bool:
+        """No reason stands behind these state alarms and none has its condition: clearing
+        any of their reasons (``set`` with active False) changes nothing. (Remembered
+        while neither the reasons nor the alarms changed.)"""
+        mgr = self.alarms
+        gens = (mgr, mgr.generation, self._fault_gen)
+        if self._quiet_seen.get(keys) == gens:
+            return True
+        cond = mgr.condition
+        ids = self._fault_ids
+        for key in keys:
+            ent = ids.get(key)
+            reasons, aid = ent if ent is not None else self._entry(*key)
+            if reasons or cond(aid):
+                return False
+        self._quiet_seen[keys] = gens
+        return True
+
+    def reasons(self) -> dict[str, list[str]]:
+        """The reasons standing behind each state alarm condition (for diagnostics)."""
+        out = {}
+        for (k, lv, ch), reasons in self._faults.items():
+            if reasons:
+                out[make_alarm_id(k, lv, ch)] = sorted(reasons)
+        return out
+
+    def flatline(self, ch: str, t0: float, t1: float, fin: np.ndarray, quiet: bool = False
+                 ) -> list[AlarmEvent]:
+        """Flat-line detection on the raw samples ``fin`` (identical for flatline_s) of a
+        chunk from t0 to t1 [s]. quiet: the channel's sensor alarms are known quiet (then a
+        clear is a no-op, not made)."""
+        cfg = self.config.axial if ch == AXIAL else self.config.angle
+        start, val = self.flat[ch]
+        if fin.size:
+            last = fin.item(-1)
+            if (last == fin.item(0) and bool(np.all(fin == fin[0]))
+                    and (math.isnan(val) or fin[0] == val)):
+                if math.isnan(start):
+                    start = t0
+                val = float(fin[0])
+            else:
+                start, val = math.nan, last
+            self.flat[ch] = (start, val)
+        flat = (not math.isnan(start)) and t1 - start >= cfg.flatline_s
+        st = self.stats[ch]
+        if flat and not st.flatlined:
+            st.last_problem = f"flat-lined for {t1 - start:.2f} s"
+        st.flatlined = flat
+        if quiet and not flat:
+            return []
+        level = DANGER if ch == AXIAL else ALERT
+        return self.set(AlarmKind.SENSOR_FAULT, level, ch, "flatline", flat, t0,
+                        f"{ch}: {st.last_problem}" if flat else f"{ch}: signal moves again")
+
+    def sensor_state(self, t: np.ndarray, good: np.ndarray, raw: np.ndarray, any_good: bool,
+                     notes: list[str], nbad: int | None = None) -> list[AlarmEvent]:
+        """The axial sensor alarms after the kept samples of a chunk (times t [s], their
+        validity, raw values): invalid samples, flat line, no usable sample."""
+        st = self.stats[AXIAL]
+        ev: list[AlarmEvent] = []
+        t0 = float(t[0])
+        if nbad is None:
+            nbad = int((~good).sum())
+        if nbad == 0 and any_good and self.quiet(AXIAL_FAULTS):
+            # nothing stands: the clears below are no-ops, and after the flat-line check
+            # (which sets its alarm as its reasons say) so is the one of no_good
+            return self.flatline(AXIAL, t0, float(t[-1]), raw, True)
+        t_bad = t0
+        if nbad:
+            st.last_problem = (f"{nbad} samples NaN/inf or beyond "
+                               f"{self.config.axial.max_abs} m")
+            notes.append(st.last_problem)
+            t_bad = float(t[int(np.argmin(good))])
+        sf = AlarmKind.SENSOR_FAULT
+        ev += self.set(sf, ALERT, AXIAL, "block", False, t0, "")
+        ev += self.set(sf, ALERT, AXIAL, "invalid", nbad > 0, t_bad,
+                       f"axial: {st.last_problem}" if nbad else "axial OK")
+        ev += self.set(sf, DANGER, AXIAL, "missing", False, t0, "")
+        ev += self.set(sf, DANGER, AXIAL, "stale", False, t0, "axial data back")
+        # a good sample is a finite raw one (k * x + offset finite needs x finite)
+        ev += self.flatline(AXIAL, t0, float(t[-1]), raw if nbad == 0 else raw[np.isfinite(raw)])
+        ev += self.set(sf, DANGER, AXIAL, "no_good", not any_good, t0,
+                       "axial: no usable sample in a block" if not any_good else "axial OK")
+        return ev
