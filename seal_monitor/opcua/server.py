@@ -351,12 +351,16 @@ class SealOpcUaServer:
             return ua.StatusCode(ua.StatusCodes.BadUserAccessDenied)
         if self.backend is None:
             return ua.StatusCode(ua.StatusCodes.BadNotSupported)
+        # before the call: the node's new alarm state may arrive before its answer
+        cond.pending_comment = (comment_text, operator)
         ans = await self._service(lambda: self.backend.acknowledge(  # type: ignore[union-attr]
             seal.entry.ns, cond.alarm_id, operator))
-        return self._answer(cond, ans, "acknowledge", comment_text, operator)
+        return self._answer(cond, ans, "acknowledge")
 
-    def _answer(self, cond: AlarmConditionNode, ans: ServiceAnswer, what: str,
-                comment: str, operator: str) -> Any:
+    def _answer(self, cond: AlarmConditionNode, ans: ServiceAnswer, what: str) -> Any:
+        """The method's result from the node's answer."""
+        if not (ans.success and not ans.error):
+            cond.pending_comment = None
         if ans.error:
             _log.warning("%s %s: %s", what, cond.alarm_id, ans.error)
             return ua.StatusCode(ua.StatusCodes.BadTimeout if "answer" in ans.error
@@ -364,7 +368,6 @@ class SealOpcUaServer:
         if not ans.success:
             _log.warning("%s %s refused by the node: %s", what, cond.alarm_id, ans.message)
             return ua.StatusCode(ua.StatusCodes.BadInvalidState)
-        cond.pending_comment = (comment, operator)
         return []
 
     async def _shelve(self, parent: ua.NodeId, duration_s: float) -> Any:
@@ -377,9 +380,10 @@ class SealOpcUaServer:
             return ua.StatusCode(ua.StatusCodes.BadUserAccessDenied)
         if self.backend is None:
             return ua.StatusCode(ua.StatusCodes.BadNotSupported)
+        cond.pending_comment = ("", operator)
         ans = await self._service(lambda: self.backend.shelve(  # type: ignore[union-attr]
             seal.entry.ns, cond.alarm_id, duration_s, operator))
-        return self._answer(cond, ans, "shelve", "", operator)
+        return self._answer(cond, ans, "shelve")
 
     async def _m_shelve(self, parent: ua.NodeId, *args: ua.Variant) -> Any:
         """TimedShelve(ShelvingTime [ms]): the node's shelve service for that long."""
