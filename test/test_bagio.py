@@ -19,6 +19,7 @@ from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, W
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from seal_monitor import bags
+from seal_monitor import bags as bagio
 from seal_monitor.bags import (
     ALARM_STATE,
     DIAGNOSTIC_ARRAY,
@@ -38,9 +39,12 @@ from seal_monitor.bags import (
     qualify_topic,
     read_recorded_qos,
     read_scenario,
+    storage_rosbags,
+    storage_sqlite,
     write_scenario_bag,
 )
-from seal_monitor.bags import io as bagio
+from seal_monitor.bags import types as bag_types
+from seal_monitor.bags import write as bag_write
 from seal_monitor.bags.scenario import Scenario, generate_blocks, generate_samples
 from seal_monitor.commands import simulate
 
@@ -147,8 +151,8 @@ def test_typestore_holds_project_and_standard_types():
 
 
 def test_msg_dir_missing_is_a_clear_error(monkeypatch, tmp_path):
-    monkeypatch.setattr(bagio, "__file__", str(tmp_path / "x" / "bagio.py"))
-    monkeypatch.setattr(bagio.sys, "prefix", str(tmp_path))
+    monkeypatch.setattr(bag_types, "__file__", str(tmp_path / "x" / "bagio.py"))
+    monkeypatch.setattr(bag_types.sys, "prefix", str(tmp_path))
     with pytest.raises(bagio.MessageDefinitionsNotFound, match="cannot find the seal_monitor_msgs"):
         bagio.find_msg_dir()
     (tmp_path / "share" / "seal_monitor_msgs" / "msg").mkdir(parents=True)
@@ -305,7 +309,7 @@ def test_failed_write_leaves_nothing_behind(tmp_path, monkeypatch):
         yield from ()
         raise RuntimeError("disk on fire")
 
-    monkeypatch.setattr(bagio, "generate_blocks", boom)
+    monkeypatch.setattr(bag_write, "generate_blocks", boom)
     with pytest.raises(bagio.BagWriteError, match="disk on fire"):
         write_scenario_bag(tmp_path / "bag", small())
     assert list(tmp_path.iterdir()) == []
@@ -494,7 +498,7 @@ def test_mcap_file_that_rosbags_refuses_is_read_with_the_mcap_library(tmp_path):
 def test_falls_back_to_the_mcap_library_when_rosbags_yields_nothing(tmp_path, monkeypatch):
     sc = small()
     write_scenario_bag(tmp_path / "bag", sc)
-    monkeypatch.setattr(bagio.Reader2, "messages", lambda self, *a, **k: iter(()))
+    monkeypatch.setattr(storage_rosbags.Reader2, "messages", lambda self, *a, **k: iter(()))
     with BagSource(tmp_path / "bag") as src:
         msgs = list(src.messages(topics=["/rotor/axial_displacement"]))
         assert "rosbags yielded none" in src.describe().format()
@@ -976,7 +980,7 @@ def test_sqlite_page_scan_recovers_every_row_of_an_intact_file(tmp_path, block_s
     con = sqlite3.connect(db)
     want = con.execute("SELECT id, topic_id, timestamp, data FROM messages ORDER BY id").fetchall()
     con.close()
-    got = sorted(bagio._scan_message_rows(db.read_bytes()))
+    got = sorted(storage_sqlite.scan_message_rows(db.read_bytes()))
     assert got == [(r[0], r[1], r[2], bytes(r[3])) for r in want]
 
 

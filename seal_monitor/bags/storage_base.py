@@ -1,0 +1,178 @@
+"""What the storage backends share: a stored topic, the raw message tuple, per-message zstd,
+format sniffing and the rosbag2 metadata copy inside a storage file.
+
+The backends (:mod:`.storage_rosbags`, :mod:`.storage_mcap`, :mod:`.storage_sqlite`) import
+this module; :mod:`.storage` holds their protocol and the plugin table.
+"""
+
+from __future__ import annotations
+
+import sqlite3
+import sys
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from .errors import LostData
+from .qos import QosProfile
+
+if sys.version_info >= (3, 14):  # pragma: no cover
+    from compression import zstd
+else:
+    from backports import zstd
+
+__all__ = [
+    "MCAP_MAGIC",
+    "ROS1_MAGIC",
+    "SQLITE_MAGIC",
+    "SUFFIX_STORAGE",
+    "MessageFile",
+    "Raw",
+    "StoredTopic",
+    "custom_data_from_file",
+    "embedded_metadata",
+    "message_compressed",
+    "sniff",
+    "zstd",
+]
+
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+SQLITE_MAGIC = b"SQLite format 3\x00"
+ROS1_MAGIC = b"#ROSBAG V2.0"
+_ZSTD_MAGIC = b"\x28\xb5\x2f\xfd"
+
+#: Storage of a file by its suffix.
+SUFFIX_STORAGE = {".mcap": "mcap", ".db3": "sqlite3", ".bag": "ros1"}
+
+#: One message as a storage file yields it: (receive time [ns], topic, msgtype, raw bytes).
+Raw = tuple[int, str, str, Any]
+
+
+@dataclass
+class StoredTopic:
+    """One topic (with one type) as a storage file or a bag's metadata holds it."""
+
+    topic: str
+    msgtype: str
+    defformat: str  # 'msg', 'idl', 'ros1' or '' (no definition stored)
+    msgdef: str
+    digest: str
+    count: int | None
+    qos: tuple[QosProfile, ...]
+    serialization: str  # 'cdr', 'ros1' or another encoding (not decodable here)
+
+    @property
+    def key(self) -> tuple[str, str]:
+        """``(topic, msgtype)``: how topics of several files are matched."""
+        return (self.topic, self.msgtype)
+
+    def copy(self) -> StoredTopic:
+        """An independent copy (merging several files' views changes counts in place)."""
+        return StoredTopic(
+            self.topic,
+            self.msgtype,
+            self.defformat,
+            self.msgdef,
+            self.digest,
+            self.count,
+            self.qos,
+            self.serialization,
+        )
+
+
+class MessageFile:
+    """What the per-file readers share; each sets ``bag``, ``display`` and ``message_zstd``."""
+
+    bag: str
+    display: str
+    message_zstd: bool
+
+    def _decompress(self, data: bytes, ts: int, topic: str, lost: list[LostData]) -> bytes | None:
+        """The message as serialised: ``data`` unpacked where the bag compresses each message;
+        ``None`` (and the message counted in ``lost``) where it cannot be."""
+        if not self.message_zstd:
+            return data
+        try:
+            return zstd.decompress(data)
+        except Exception as err:  # any decompression failure is a loss
+            lost.append(
+                LostData(
+                    self.bag,
+                    self.display,
+                    f"message cannot be decompressed ({err})",
+                    ts,
+                    ts,
+                    1,
+                    (topic,),
+                )
+            )
+            return None
+
+
+def sniff(path: Path) -> str | None:
+    """The storage of a file from its first bytes: ``mcap``, ``sqlite3``, ``ros1``, ``zstd``
+    (a compressed file) or ``None``."""
+    try:
+        with path.open("rb") as f:
+            head = f.read(16)
+    except OSError:
+        return None
+    if head.startswith(MCAP_MAGIC):
+        return "mcap"
+    if head.startswith(SQLITE_MAGIC):
+        return "sqlite3"
+    if head.startswith(ROS1_MAGIC):
+        return "ros1"
+    if head.startswith(_ZSTD_MAGIC):
+        return "zstd"
+    return None
+
+
+def embedded_metadata(path: Path, storage: str) -> Mapping[str, Any]:
+    """The rosbag2 metadata copy inside a storage file (mcap record / sqlite3 table), or {}."""
+    text = None
+    try:
+        if storage == "mcap":
+            from mcap.reader import make_reader
+
+            with path.open("rb") as f:
+                for rec in make_reader(f).iter_metadata():
+                    if rec.name == "rosbag2" and "serialized_metadata" in rec.metadata:
+                        text = rec.metadata["serialized_metadata"]
+                        break
+        elif storage == "sqlite3":
+            con = sqlite3.connect(f"file:{path}?immutable=1", uri=True)
+            try:
+                row = con.execute(
+                    "SELECT metadata FROM metadata ORDER BY id DESC LIMIT 1"
+                ).fetchone()
+            finally:
+                con.close()
+            text = row[0] if row else None
+    except Exception:  # the embedded metadata is optional
+        return {}
+    if not text:
+        return {}
+    try:
+        doc = yaml.safe_load(text)
+    except yaml.YAMLError:
+        return {}
+    if isinstance(doc, Mapping) and "rosbag2_bagfile_information" in doc:
+        doc = doc["rosbag2_bagfile_information"]
+    return doc if isinstance(doc, Mapping) else {}
+
+
+def custom_data_from_file(path: Path, storage: str) -> dict[str, str]:
+    """custom_data from the rosbag2 metadata copy inside a storage file (no metadata.yaml)."""
+    data = embedded_metadata(path, storage).get("custom_data")
+    return {str(k): str(v) for k, v in (data or {}).items()} if isinstance(data, Mapping) else {}
+
+
+def message_compressed(path: Path, storage: str) -> bool:
+    """Whether a storage file's embedded metadata says its messages are zstd-compressed."""
+    meta = embedded_metadata(path, storage)
+    mode = str(meta.get("compression_mode") or "").lower()
+    return mode == "message" and str(meta.get("compression_format") or "").lower() == "zstd"
