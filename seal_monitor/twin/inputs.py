@@ -247,3 +247,23 @@ class InputChecks:
                               and st.rejected_breakdown() == st.samples_rejected)
             out[ch] = d
         return out
+
+    def commit_chunk(self, t: np.ndarray, n: int, n_proc: int, kept: int,
+                idx: np.ndarray | None, n_miss: int, n_bad: int, n_fault: int) -> None:
+        """Commit the counts of a chunk of n samples (n_proc processed, kept not
+        overlapping, n_miss missing before it, n_bad invalid, n_fault the engine failed on)."""
+        st = self.stats[AXIAL]
+        if n_miss:
+            st.samples_missing += n_miss
+        st.samples_queued -= n
+        st.samples_processed += n_proc
+        st.samples_duplicate += n - kept
+        st.samples_invalid += n_bad
+        st.samples_model_fault += n_fault
+        st.samples_rejected += n - n_proc
+        if math.isnan(st.first_stamp_s):
+            st.first_stamp_s = float(t[0])
+        if kept:
+            tl = float(t[-1] if idx is None else t[idx[-1]])
+            st.last_stamp_s = tl if not math.isfinite(st.last_stamp_s) else max(
+                st.last_stamp_s, tl)

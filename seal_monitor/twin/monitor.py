@@ -60,16 +60,17 @@ import numpy as np
 
 from ..physics.presets import SealSpec, build_model
 from .advance import TwinDriver
-from .alarms import AlarmEvent, AlarmKind, AlarmManager, monitored_values
+from .alarms import AlarmEvent, AlarmKind, AlarmManager
 from .align import AngleAlignment, _AngleBuffer
 from .config import ChannelConfig, MonitorConfig
-from .faults import ALERT, DANGER, MODEL_FAULTS, Faults
+from .faults import ALERT, DANGER, Faults
 from .inputs import ANGLE, AXIAL, CHANNELS, ChannelStats, InputChecks, as_samples, is_time
+from .predict import Predictor
 from .queue import MIN_CHUNK, BlockQueue, _Queued
-from .results import MonitorOutput, OutputStats, concat_results
+from .results import MonitorOutput, OutputStats, concat_results, twin_diagnostics
 from .specs import load_spec, setpoints_for
 from .stream import BlockResult, StreamingTwin
-from .timeline import Continuity, Timeline
+from .timeline import Timeline
 
 __all__ = [
     "ANGLE", "AXIAL", "CHANNELS", "MIN_CHUNK", "ChannelConfig", "ChannelStats", "MonitorConfig",
@@ -118,10 +119,10 @@ class SealMonitor:
         self.out_stats = OutputStats()
         self.internal_errors = 0
         self.wall_processing_s = 0.0
-        self.measurement_processed_s = 0.0
         self.closing_force_n = twin.cc.closing_force_n
-        self._three = spec.model_type == "three_mass"  # monitored: rotor ring lift-off
-        self._contact = spec.model_type == "contact_single"  # stator ring separation
+        self.predictor = Predictor(self.timeline, self.align, self.driver, self.faults,
+                                   self.alarms, self.notes, spec.model_type,
+                                   self.closing_force_n)
         #: test hook: measurement times [s] at which the twin state is corrupted (NaN) so the
         #: engine fails there (fault-injection tests of MODEL_FAULT handling)
         self.inject_model_fault_at_s: list[float] = []
@@ -132,6 +133,8 @@ class SealMonitor:
     model_faults = _part("driver", "model_faults", "Engine failures so far.")
     blocks_shed = _part("queue", "blocks_shed", "Blocks dropped by load shedding so far.")
     last_latency_s = _part("out_stats", "last_latency_s", "Last block's latency [s].")
+    measurement_processed_s = _part("predictor", "measurement_processed_s",
+                                    "Measurement time processed [s].")
     max_latency_s = _part("out_stats", "max_latency_s", "Largest latency in the window [s].")
     _queue = _part("queue", "items", "The queued axial blocks (in input order).")
     _angle = _part("align", "buffer", "The angle history.")
@@ -404,7 +407,7 @@ class SealMonitor:
             self._timeline_reset(float(t[0]))
             tl.old_run_s = 0.0
         if c.reinit_why:
-            self._reinit_at(c, t, z, use, n_use, events, notes)
+            self.predictor.reinit_at(c, t, z, use, n_use, events, notes)
         n_bad = kept - n_use  # kept but not valid
         gap = lift = None
         res: BlockResult | None = None
@@ -419,12 +422,12 @@ class SealMonitor:
             events += self.faults.sensor_state(tk, vk, rk, n_use > 0, notes, n_bad)
         if kept and (n_use or tl.last_z is not None):
             angle_used = self.angle_active
-            res, gap, lift, n_fault = self._predict(q, i0, t, tk, vk, z, idx, n, n_bad, c,
-                                                    events)
+            res, gap, lift, n_fault = self.predictor.predict(
+                q, i0, t, tk, vk, z, idx, n, n_bad, c, events, self.inject_model_fault_at_s)
         elif kept:
             tl.last_t = float(t[-1] if idx is None else t[idx[-1]])
             tl.last_dt = dt
-        self._commit(q, t, n, n_use - n_fault, kept, idx, c.n_miss, n_bad, n_fault)
+        self.inputs.commit_chunk(t, n, n_use - n_fault, kept, idx, c.n_miss, n_bad, n_fault)
         if gap is None:
             gap = np.full(n, math.nan)
             lift = np.full(n, math.nan)
@@ -441,147 +444,6 @@ class SealMonitor:
         wall = time.perf_counter() - wall0
         q.proc_s += wall
         self.wall_processing_s += wall
-
-    def _reinit_at(self, c: Continuity, t: np.ndarray, z: np.ndarray, use: np.ndarray,
-                   n_use: int, events: list[AlarmEvent], notes: list[str]) -> None:
-        """Re-initialise the twin at the chunk's first usable sample (or at the next chunk
-        with one); the time base starts afresh there."""
-        tl = self.timeline
-        if n_use:
-            k = int(np.argmax(use))
-            a0 = (float(self.align.buffer.sample(t[k:k + 1])[0]) if self.angle_active
-                  else 0.0)
-            events += self.driver.reinit(float(z[k]), a0, float(t[k]), c.reinit_why)
-            tl.force_reinit = ""
-            notes.append(f"re-initialised: {c.reinit_why}")
-        else:
-            tl.force_reinit = c.reinit_why  # at the next chunk with good data
-            if c.jump_back:
-                self.twin.y = None
-        tl.forget()
-        c.bridge_t = c.bridge_z = None
-
-    def _predict(self, q: _Queued, i0: int, t: np.ndarray, tt: np.ndarray, vk: np.ndarray,
-                 z: np.ndarray, idx: np.ndarray | None, n: int, n_bad: int, c: Continuity,
-                 events: list[AlarmEvent]) -> tuple[BlockResult, np.ndarray, np.ndarray, int]:
-        """The twin over the kept samples (times tt [s], validity vk): the last good value
-        held over invalid ones, the angle aligned, a bridged gap first; then the alarms.
-        Returns the result, the gap and lift-off per input sample [m] (NaN where nothing was
-        predicted), and the samples the engine failed on."""
-        tl = self.timeline
-        fs = q.fs
-        dt = 1.0 / fs
-        # the twin only reads its input: the chunk's own converted samples will do
-        zz = z if idx is None else z[idx]
-        bad = None
-        if n_bad:  # hold the last good value (no information, not zero)
-            bad = ~vk
-            first_good = tl.last_z if tl.last_z is not None else zz[~bad][0]
-            pos = np.where(~bad, np.arange(zz.size), -1)
-            pos = np.maximum.accumulate(pos)
-            zz = np.where(pos >= 0, zz[np.maximum(pos, 0)], first_good)
-        aa = None
-        if self.angle_active:
-            aa = self.align.angle_at(tt, (q.t0, fs) if i0 == 0 and idx is None else None,
-                                     events)
-        drv = self.driver
-        inject = self.inject_model_fault_at_s
-        if c.bridge_z is not None and c.bridge_t is not None and c.bridge_t.size:
-            bt = c.bridge_t
-            ab = self.align.buffer.sample(bt) if aa is not None else None
-            bfs = 1.0 / (bt[1] - bt[0]) if bt.size > 1 else fs
-            events += drv.advance(bt, bfs, c.bridge_z, ab, inject)[2]
-        res, fault, ev = drv.advance(tt, fs, zz, aa, inject)
-        events += ev
-        n_fault = 0
-        if fault is None:
-            none = bad
-        elif bad is None:
-            none = fault
-            n_fault = int(_count(fault))
-        else:
-            n_fault = int(_count(fault & ~bad))
-            none = bad | fault
-        if none is None:
-            g_m, ga_m, cf_n = res.gap_m, res.gap_axial_m, res.contact_force_n
-            lo_m, ss_m = res.rotor_ring_liftoff_m, res.stator_separation_m
-        else:
-            g_m = np.where(none, math.nan, res.gap_m)
-            ga_m = np.where(none, np.nan, res.gap_axial_m)
-            cf_n = np.where(none, np.nan, res.contact_force_n)
-            lo_m = np.where(none, math.nan, res.rotor_ring_liftoff_m)
-            ss_m = np.where(none, np.nan, res.stator_separation_m) if self._contact else None
-        if idx is None:
-            # per input sample; never the twin's own arrays (the output carries both)
-            gap = res.gap_m.copy() if none is None else g_m
-            lift = res.rotor_ring_liftoff_m.copy() if none is None else lo_m
-            if none is None and i0 == 0 and drv.adv_lohi[0] is res.gap_m:
-                q.lohi = (drv.adv_lohi[1], drv.adv_lohi[2])  # the block's gap
-        else:
-            gap = np.full(n, math.nan)
-            lift = np.full(n, math.nan)
-            gap[idx] = g_m
-            lift[idx] = lo_m
-        tl.last_t = float(tt[-1])
-        tl.last_dt = dt
-        tl.last_z = float(zz[-1])
-        vals = monitored_values(
-            gap_min_m=g_m,
-            gap_equilibrium_m=self.twin.equilibrium_gap_m,
-            gap_axial_m=ga_m,
-            contact_force_n=cf_n,
-            closing_force_n=self.closing_force_n,
-            rotor_ring_liftoff_m=lo_m if self._three else None,
-            stator_separation_m=ss_m if self._contact else None,
-        )
-        # t0 + k / fs for increasing k strictly increases while the sample period is well
-        # above the rounding of the times (always, but at absurd stamps and rates)
-        update = (self.alarms.update_increasing if dt > 4.0 * math.ulp(max(
-            abs(q.t0), (i0 + n) / fs, abs(float(t[0])), abs(float(t[-1]))))
-            else self.alarms.update)
-        try:
-            events += update(tt, vals)
-        except ValueError as exc:  # time base confusion: never lose the block's alarms
-            self.notes.append(f"alarm time base reset: {exc}")
-            self.alarms.reset_time(float(tt[0]))
-            events += update(tt, vals)
-        if fault is None:  # the twin advanced over the last sample
-            t_ok = float(tt[-1])
-            advancing = True
-        else:
-            ok_after = ~fault
-            advancing = False
-            if ok_after.any():
-                t_ok = float(tt[int(np.nonzero(ok_after)[0][-1])])
-                advancing = not fault[-1]
-        if advancing and not self.faults.quiet(MODEL_FAULTS):
-            fs_ = self.faults.set
-            events += fs_(_MF, DANGER, "", "engine", False, t_ok, "twin advancing again")
-            events += fs_(_MF, DANGER, "", "internal", False, t_ok, "twin advancing again")
-            events += fs_(_MF, ALERT, "", "reinit", False, t_ok,
-                          "twin running after re-initialisation")
-        self.measurement_processed_s += n * dt
-        return res, gap, lift, n_fault
-
-    def _commit(self, q: _Queued, t: np.ndarray, n: int, n_proc: int, kept: int,
-                idx: np.ndarray | None, n_miss: int, n_bad: int, n_fault: int) -> None:
-        """Commit the counts of a chunk of n samples (n_proc processed, kept not
-        overlapping, n_miss missing before it, n_bad invalid, n_fault the engine failed on)."""
-        st = self.stats[AXIAL]
-        if n_miss:
-            st.samples_missing += n_miss
-        st.samples_queued -= n
-        st.samples_processed += n_proc
-        st.samples_duplicate += n - kept
-        st.samples_invalid += n_bad
-        st.samples_model_fault += n_fault
-        st.samples_rejected += n - n_proc
-        if math.isnan(st.first_stamp_s):
-            st.first_stamp_s = float(t[0])
-        if kept:
-            tl = float(t[-1] if idx is None else t[idx[-1]])
-            st.last_stamp_s = tl if not math.isfinite(st.last_stamp_s) else max(
-                st.last_stamp_s, tl)
 
     # ------------------------------------------------------------------ time
     def tick(self, now_s: float, clock_s: float | None = None) -> list[AlarmEvent]:
@@ -634,41 +496,10 @@ class SealMonitor:
         out[ANGLE]["enabled"] = self.config.use_angle
         out[ANGLE]["skew_s"] = (self.timeline.newest_axial_end - self.align.buffer.end_s
                                 if self.angle_active else math.nan)
-        tw, drv, qu, os_ = self.twin, self.driver, self.queue, self.out_stats
-        rtf = (self.measurement_processed_s / self.wall_processing_s
-               if self.wall_processing_s > 0 else math.nan)
-        w = os_.gap_window
-        has = w[3] > 0
-        out["twin"] = {
-            "model": self.model_name,
-            "mode": "axial+angle" if self.angle_active else "axial-only",
-            "equilibrium_gap_m": tw.equilibrium_gap_m,
-            "gap_min_m": w[0] if has else math.nan,
-            "gap_mean_m": w[2] / w[3] if has else math.nan,
-            "gap_max_m": w[1] if has else math.nan,
-            "last_block_gap_min_m": os_.gap_last[0],
-            "last_block_gap_mean_m": os_.gap_last[1],
-            "last_block_gap_max_m": os_.gap_last[2],
-            "reinitialisations": drv.reinitialisations,
-            "reinitialisations_window": drv.window_reinit,
-            "last_reinit_reason": drv.last_reinit_reason,
-            "model_faults": drv.model_faults,
-            "internal_errors": self.internal_errors,
-            "steps": int(tw.stats[0]),
-            "rejected_steps": int(tw.stats[1]),
-            "events": int(tw.stats[2]),
-            "real_time_factor": rtf,
-            "processing_latency_s": os_.last_latency_s,
-            "processing_latency_max_s": os_.max_latency_s,
-            "queued_blocks": len(qu.items),
-            "backlog_age_s": self.backlog_age_s(),
-            "blocks_shed": qu.blocks_shed,
-            "samples_shed": self.stats[AXIAL].samples_shed,
-            "load_shedding": qu.window_shed > 0,
-            "samples_shed_window": qu.window_shed,
-        }
+        out["twin"] = twin_diagnostics(self)
         if reset_window:
-            os_.reset_window()
-            qu.window_shed = 0
-            drv.window_reinit = 0
+            self.out_stats.reset_window()
+            self.queue.window_shed = 0
+            self.driver.window_reinit = 0
         return out
+

@@ -5,18 +5,19 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .alarms import AlarmEvent
-from .inputs import _MAX, _MIN, _SUM
+from .inputs import _MAX, _MIN, _SUM, AXIAL
 from .stream import BlockResult
 
 if TYPE_CHECKING:
+    from .monitor import SealMonitor
     from .queue import _Queued
 
-__all__ = ["MonitorOutput", "OutputStats", "concat_results"]
+__all__ = ["MonitorOutput", "OutputStats", "concat_results", "twin_diagnostics"]
 
 _FLOAT_FIELDS = ("gap_m", "gap_axial_m", "rotor_ring_liftoff_m", "stator_separation_m",
                  "contact_force_n")
@@ -165,3 +166,40 @@ class OutputStats:
                             latency_s)
         out._gap_stats = (gap, *stats[:3])
         return out
+
+
+def twin_diagnostics(mon: SealMonitor) -> dict[str, Any]:
+    """The twin part of :meth:`SealMonitor.diagnostics` (gap [m], latency [s], counts)."""
+    tw, drv, qu, os_ = mon.twin, mon.driver, mon.queue, mon.out_stats
+    rtf = (mon.measurement_processed_s / mon.wall_processing_s
+           if mon.wall_processing_s > 0 else math.nan)
+    w = os_.gap_window
+    has = w[3] > 0
+    return {
+        "model": mon.model_name,
+        "mode": "axial+angle" if mon.angle_active else "axial-only",
+        "equilibrium_gap_m": tw.equilibrium_gap_m,
+        "gap_min_m": w[0] if has else math.nan,
+        "gap_mean_m": w[2] / w[3] if has else math.nan,
+        "gap_max_m": w[1] if has else math.nan,
+        "last_block_gap_min_m": os_.gap_last[0],
+        "last_block_gap_mean_m": os_.gap_last[1],
+        "last_block_gap_max_m": os_.gap_last[2],
+        "reinitialisations": drv.reinitialisations,
+        "reinitialisations_window": drv.window_reinit,
+        "last_reinit_reason": drv.last_reinit_reason,
+        "model_faults": drv.model_faults,
+        "internal_errors": mon.internal_errors,
+        "steps": int(tw.stats[0]),
+        "rejected_steps": int(tw.stats[1]),
+        "events": int(tw.stats[2]),
+        "real_time_factor": rtf,
+        "processing_latency_s": os_.last_latency_s,
+        "processing_latency_max_s": os_.max_latency_s,
+        "queued_blocks": len(qu.items),
+        "backlog_age_s": mon.backlog_age_s(),
+        "blocks_shed": qu.blocks_shed,
+        "samples_shed": mon.stats[AXIAL].samples_shed,
+        "load_shedding": qu.window_shed > 0,
+        "samples_shed_window": qu.window_shed,
+    }
