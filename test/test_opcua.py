@@ -120,6 +120,10 @@ class StateWatcher:
         return any(a.alarm_id == alarm_id and a.acknowledged
                    for st in list(self.states) for a in st.alarms)
 
+    def shelved(self, alarm_id: str) -> bool:
+        return any(a.alarm_id == alarm_id and a.shelved
+                   for st in list(self.states) for a in st.alarms)
+
     def close(self) -> None:
         import rclpy
 
@@ -249,6 +253,17 @@ async def client_session(url: str, state: StateWatcher, replay_started) -> dict:
                                 "ROTOR_RING_SEPARATION.DANGER" for e in handler.events[n:]),
                     10.0, "the DANGER condition in ConditionRefresh")
         out["refreshed"] = [e for e in handler.events[n:] if getattr(e, "ConditionName", None)]
+        # TimedShelve on the condition's ShelvingState: the node's shelve service
+        shelving = await cond.get_child(["0:ShelvingState"])
+        await shelving.call_method(ua.NodeId(ua.ObjectIds.ShelvedStateMachineType_TimedShelve),
+                                   ua.Variant(600_000.0, ua.VariantType.Double))
+        await until(lambda: state.shelved(ALERT), 20.0, "the shelving on seal/alarm_state")
+        await until(lambda: [e for e in handler.find(ConditionName=ALERT, SuppressedOrShelved=True)
+                             if getattr(e, "ShelvingState/CurrentState").Text == "TimedShelved"],
+                    20.0, "ShelvingState TimedShelved on the condition")
+        with pytest.raises(ua.UaStatusCodeError, match="NotSupported"):
+            await shelving.call_method(
+                ua.NodeId(ua.ObjectIds.ShelvedStateMachineType_OneShotShelve))
     return out
 
 
