@@ -22,7 +22,6 @@ from .config import (
 from .errors import ConfigError, OpcUaError
 from .passwords import hash_password, verify_password
 from .records import (
-    LEVEL_NAMES,
     AlarmBackend,
     AlarmEventNote,
     AlarmRecord,
@@ -38,5 +37,5 @@ __all__ = [
     "CertUserEntry", "load_config", "parse_config", "POLICIES", "DEFAULT_SEVERITY",
     "OpcUaError", "ConfigError", "hash_password", "verify_password", "AlarmBackend",
     "AlarmRecord", "GapUpdate", "StateUpdate", "DiagUpdate", "AlarmEventNote",
-    "ServiceAnswer", "LEVEL_NAMES",
+    "ServiceAnswer",
 ]

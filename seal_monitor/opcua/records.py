@@ -13,11 +13,7 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 __all__ = ["AlarmRecord", "GapUpdate", "StateUpdate", "DiagUpdate", "AlarmEventNote",
-           "ServiceAnswer", "AlarmBackend", "LEVEL_NAMES"]
-
-#: SealAlarm.level -> name (the SealAlarm constants).
-LEVEL_NAMES = {1: "ALERT", 2: "DANGER"}
-
+           "ServiceAnswer", "AlarmBackend"]
 
 @dataclass(frozen=True)
 class AlarmRecord:

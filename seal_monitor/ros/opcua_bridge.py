@@ -36,7 +36,6 @@ from seal_monitor_msgs.msg import AlarmState, GapPrediction, SealAlarm
 from seal_monitor_msgs.srv import AcknowledgeAlarm, ShelveAlarm
 
 from ..opcua import (
-    LEVEL_NAMES,
     AlarmEventNote,
     AlarmRecord,
     DiagUpdate,
@@ -48,6 +47,7 @@ from ..opcua import (
     ServiceAnswer,
     StateUpdate,
 )
+from ..twin.alarms import AlarmKind, AlarmLevel
 from ..twin.names import (
     ACK_SERVICE,
     ALARMS_TOPIC,
@@ -63,8 +63,6 @@ __all__ = ["OpcUaBridge", "contact_line_m", "run", "BRIDGE_NODE_NAME"]
 
 #: The bridge's ROS node name.
 BRIDGE_NODE_NAME = "seal_monitor_opcua"
-_KINDS = {1: "FACE_CONTACT", 2: "LOW_GAP", 3: "ROTOR_RING_SEPARATION",
-          4: "STATOR_RING_SEPARATION", 5: "GAP_OPENING", 6: "SENSOR_FAULT", 7: "MODEL_FAULT"}
 _START_TIMEOUT_S = 60.0
 _STOP_TIMEOUT_S = 10.0
 
@@ -78,15 +76,24 @@ def contact_line_m(preset: str = "", seal_file: str = "") -> float:
     """The contact line of a seal [m]: the gap at which asperity contact sets in (4 sigma of
     the combined roughness; 0 for a contact seal), from its preset or seal file."""
     from ..physics.chain import compile_chain
-    from ..twin.monitor import build_model, load_spec
+    from ..physics.presets import build_model
+    from ..twin.monitor import load_spec
 
     return float(compile_chain(build_model(load_spec(preset, seal_file))).contact_gap_m)
 
 
+def _name(enum: Any, value: int) -> str:
+    try:
+        return str(enum(int(value)).name)
+    except ValueError:
+        return str(value)
+
+
 def _record(a: SealAlarm) -> AlarmRecord:
+    """The plain record of one SealAlarm."""
     return AlarmRecord(
-        alarm_id=a.alarm_id, kind=_KINDS.get(int(a.kind), str(a.kind)),
-        level=LEVEL_NAMES.get(int(a.level), str(a.level)), active=bool(a.active),
+        alarm_id=a.alarm_id, kind=_name(AlarmKind, a.kind), level=_name(AlarmLevel, a.level),
+        active=bool(a.active),
         acknowledged=bool(a.acknowledged), latched=bool(a.latched), shelved=bool(a.shelved),
         shelved_until_s=_t(a.shelved_until), text=a.text, value=float(a.value),
         setpoint=float(a.setpoint), unit=a.unit, stamp_s=_t(a.header.stamp),
