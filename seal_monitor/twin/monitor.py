@@ -359,18 +359,6 @@ class SealMonitor:
         self._orphan_events.clear()
         return ev
 
-    def _timeline_reset(self, t_new: float) -> None:
-        """A jump back in time: forget the old time base (alarms, angle, stamps)."""
-        tl = self.timeline
-        old = tl.last_t if tl.last_t is not None else tl.newest_axial_end
-        self.alarms.reset_time(t_new)
-        self.align.buffer.drop_after(0.5 * (t_new + old))
-        self.stats[AXIAL].last_stamp_s = math.nan
-        self.stats[AXIAL].time_jumps_back += 1
-        tl.newest_axial_end = self.queue.newest_end_s(t_new)
-        tl.meas_hint = -math.inf
-        self.faults.flat[AXIAL] = (math.nan, math.nan)
-
     def _process_chunk(self, q: _Queued, i0: int, i1: int) -> None:
         """Samples i0:i1 of queued block q: time base, re-initialisation, sensor state,
         the twin (with alignment and alarms), then the counts."""
@@ -404,7 +392,8 @@ class SealMonitor:
         if kept and not c.jump_back:
             tl.old_run_s = 0.0
         if c.jump_back:
-            self._timeline_reset(float(t[0]))
+            tl.jump_back(float(t[0]), self.alarms, self.align.buffer, st,
+                         self.queue.newest_end_s, self.faults.flat)
             tl.old_run_s = 0.0
         if c.reinit_why:
             self.predictor.reinit_at(c, t, z, use, n_use, events, notes)

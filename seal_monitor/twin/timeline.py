@@ -6,12 +6,14 @@ and staleness judged on that clock."""
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
+from .alarms import AlarmManager
 from .config import MonitorConfig
-from .inputs import ANGLE, CHANNELS, ChannelStats, is_time
+from .inputs import ANGLE, AXIAL, CHANNELS, ChannelStats, is_time
 
 __all__ = ["Continuity", "Timeline"]
 
@@ -56,6 +58,20 @@ class Timeline:
         """Re-initialise the twin at the next sample: no last sample to continue from."""
         self.last_t = None
         self.last_z = None
+
+    def jump_back(self, t_new: float, alarms: AlarmManager, angle: Any, st: ChannelStats,
+                  newest_end_s: Callable[[float], float],
+                  flat: dict[str, tuple[float, float]]) -> None:
+        """A jump back in time to t_new [s]: forget the old time base (the alarms', the
+        angle history after it, the axial stamps st, the flat-line start)."""
+        old = self.last_t if self.last_t is not None else self.newest_axial_end
+        alarms.reset_time(t_new)
+        angle.drop_after(0.5 * (t_new + old))
+        st.last_stamp_s = math.nan
+        st.time_jumps_back += 1
+        self.newest_axial_end = newest_end_s(t_new)
+        self.meas_hint = -math.inf
+        flat[AXIAL] = (math.nan, math.nan)
 
     def continuity(self, t: np.ndarray, z: np.ndarray, valid: np.ndarray, n_valid: int,
                    dt: float, notes: list[str], st: ChannelStats) -> Continuity:
