@@ -126,14 +126,14 @@ def write_bags(out_dir: Path, only: set[str] | None = None) -> list[Path]:
 
 def measure(out_dir: Path, only: set[str] | None = None) -> dict[str, Any]:
     """Analyse each bag with its preset; returns name -> measured outcome."""
-    from seal_monitor.bags.analyze import analyze_bag  # noqa: PLC0415
+    from seal_monitor.bags.analyze import analyze_bag
 
     results: dict[str, Any] = {}
     for b in _selected(only):
         t = time.perf_counter()
         try:
             r = analyze_bag(out_dir / b.name, preset=b.preset)
-        except Exception as err:  # noqa: BLE001 - report every bag
+        except Exception as err:  # report every bag
             results[b.name] = {"error": f"{type(err).__name__}: {err}"}
             print(f"{b.name}: ERROR {type(err).__name__}: {err}")
             continue
@@ -154,7 +154,7 @@ def measure(out_dir: Path, only: set[str] | None = None) -> dict[str, Any]:
 
 def check(out_dir: Path, only: set[str] | None = None) -> int:
     """Compare the measured outcomes with bags/expected.yaml; returns 0 when all match."""
-    import yaml  # noqa: PLC0415
+    import yaml
 
     expected = yaml.safe_load((out_dir / "expected.yaml").read_text())["bags"]
     measured = measure(out_dir, only)

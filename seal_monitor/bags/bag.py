@@ -145,7 +145,7 @@ class Bag:
             info = doc["rosbag2_bagfile_information"]
         except (OSError, yaml.YAMLError, KeyError, TypeError) as err:
             msg = f"{meta}: cannot read the bag's metadata ({type(err).__name__}: {err})"
-            raise BagCorrupt(msg, path=self.path) from None
+            raise BagCorrupt(msg, path=self.path) from err
         if not isinstance(info, Mapping):
             msg = f"{meta}: invalid bag metadata"
             raise BagCorrupt(msg, path=self.path)

@@ -52,6 +52,7 @@ class TopicInfo:
     msgtypes: tuple[str, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
+        """JSON form (``describe --json``)."""
         return {
             "name": self.name,
             "type": self.msgtype,
@@ -82,6 +83,7 @@ class BagInfo:
     notes: tuple[str, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
+        """JSON form (times in ns)."""
         out = {k: getattr(self, k) for k in self.__dataclass_fields__}
         out["files"] = list(self.files)
         out["readers"] = list(self.readers)
@@ -103,9 +105,11 @@ class BagDescription:
     scenario: Scenario | None = None
 
     def waveform_topics(self) -> list[str]:
+        """Names of the topics carrying ``seal_monitor_msgs/msg/Waveform``."""
         return [t.name for t in self.topics if WAVEFORM in (t.msgtypes or (t.msgtype,))]
 
     def to_dict(self) -> dict[str, Any]:
+        """JSON form (times in ns)."""
         return {
             "bags": [b.to_dict() for b in self.bags],
             "topics": [t.to_dict() for t in self.topics],

@@ -146,6 +146,7 @@ class BagSource:
 
     @property
     def bags(self) -> list[BagInfo]:
+        """Each bag as opened."""
         self._check()
         return [b.info() for b in self._bags]
 
@@ -168,6 +169,7 @@ class BagSource:
 
     @property
     def start_ns(self) -> int | None:
+        """Receive time [ns] of the first message of all bags (``None``: not known)."""
         return self.describe().start_ns
 
     def custom_data(self) -> dict[str, str]:

@@ -364,14 +364,14 @@ class Scenario:
 
     def to_yaml(self) -> str:
         """YAML text (a block mapping, keys in field order)."""
-        import yaml  # noqa: PLC0415 - optional dependency, only for YAML
+        import yaml  # optional dependency, only for YAML
 
         return yaml.safe_dump(self.to_dict(), sort_keys=False, default_flow_style=None)
 
     @classmethod
     def from_yaml(cls, text: str) -> Scenario:
         """Parse YAML (safely: no tags that construct objects) or JSON text."""
-        import yaml  # noqa: PLC0415 - optional dependency, only for YAML
+        import yaml  # optional dependency, only for YAML
 
         try:
             data = yaml.safe_load(text)

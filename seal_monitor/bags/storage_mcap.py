@@ -63,6 +63,7 @@ class McapLibFile(MessageFile):
 
     @staticmethod
     def fallback_failure(err: Exception) -> str:
+        """How a failure of this backend is worded in the loss it records."""
         return f"mcap library: {type(err).__name__}: {err}"
 
     def __init__(
@@ -231,6 +232,7 @@ class McapLibFile(MessageFile):
                     yield "message", m
 
     def close(self) -> None:
+        """Close the file (idempotent)."""
         if self._f is not None:
             self._f.close()
             self._f = None
@@ -243,6 +245,9 @@ class McapLibFile(MessageFile):
         lost: list[LostData],
         resume: tuple[int | None, Counter[tuple[str, str]]] | None = None,
     ) -> Iterator[Raw]:
+        """Messages of the ``(topic, msgtype)`` keys in ``[start, stop)`` [ns], in receive-time
+        order; ``resume`` skips what rosbags delivered before it stopped (its last time and the
+        messages at that time per key). Corrupt chunks are skipped and appended to ``lost``."""
         wanted = {cid for cid, key in self._channels.items() if key in keys}
         if not wanted and self.summary is not None:
             return

@@ -124,6 +124,7 @@ class SqliteSalvageFile(MessageFile):
 
     @staticmethod
     def fallback_failure(err: Exception) -> str:
+        """How a failure of this backend is worded in the loss it records."""
         return f"salvage failed: {err}"
 
     def __init__(
@@ -147,6 +148,7 @@ class SqliteSalvageFile(MessageFile):
         self._con: Any = None
 
     def open(self) -> None:
+        """Copy the file with its page count fixed, open it read-only and list its topics."""
         data = self.path.read_bytes()
         if not data.startswith(SQLITE_MAGIC) or len(data) < 100:
             msg = "not an SQLite database"
@@ -183,6 +185,7 @@ class SqliteSalvageFile(MessageFile):
         self.notes.append("message counts unknown; rows are read in storage order")
 
     def close(self) -> None:
+        """Close the copy's connection (idempotent)."""
         if self._con is not None:
             self._con.close()
             self._con = None
@@ -223,6 +226,8 @@ class SqliteSalvageFile(MessageFile):
         stop: int | None,
         lost: list[LostData],
     ) -> Iterator[Raw]:
+        """Rows of the ``(topic, msgtype)`` keys in ``[start, stop)`` [ns] in storage order,
+        skipping damaged pages (appended to ``lost``)."""
         wanted = {tid for tid, key in self._topics.items() if key in keys}
         if not wanted:
             return

@@ -155,18 +155,20 @@ class _StagedBag:
             parent.mkdir(parents=True, exist_ok=True)
         except OSError as err:
             msg = f"cannot write {self.path}: cannot create folder {parent} ({err.strerror or err})"
-            raise BagWriteError(msg, path=self.path) from None
+            raise BagWriteError(msg, path=self.path) from err
         self.overwrite = overwrite
         self.stage = Path(tempfile.mkdtemp(prefix=f".{self.path.name}.partial-", dir=parent))
         self.target = self.stage / self.path.name
 
     def commit(self) -> None:
+        """Move the staged bag into place (replacing the old one)."""
         if self.path.exists():
             _remove_bag(self.path)
         self.target.replace(self.path)
         shutil.rmtree(self.stage, ignore_errors=True)
 
     def abort(self) -> None:
+        """Discard the staged bag."""
         shutil.rmtree(self.stage, ignore_errors=True)
 
 

@@ -58,14 +58,14 @@ def _error(text: str) -> None:
 def run(args: argparse.Namespace) -> int:
     """Replay; returns the exit status (see HELP)."""
     try:
-        from seal_monitor import bags  # noqa: PLC0415
-        from seal_monitor.ros.replay import (  # noqa: PLC0415
+        from seal_monitor import bags
+        from seal_monitor.ros.replay import (
             NoSubscribers,
             ReplayOptions,
             parse_remap,
             replay,
         )
-    except Exception as err:  # noqa: BLE001 - a broken install is reported, not traced
+    except Exception as err:  # a broken install is reported, not traced
         _error(f"cannot load the replay tools: {type(err).__name__}: {err}")
         return 1
     try:
@@ -102,7 +102,7 @@ def run(args: argparse.Namespace) -> int:
         return 2
     except KeyboardInterrupt:
         return 0
-    except Exception as err:  # noqa: BLE001 - never a traceback for the user
+    except Exception as err:  # never a traceback for the user
         _error(f"replay failed: {type(err).__name__}: {err}")
         return 1
     print(rep.summary(), flush=True)

@@ -127,7 +127,7 @@ def _number(text: str | None, units: dict[str, float], what: str) -> float | Non
 
 
 def _scenario_from_args(args: argparse.Namespace) -> Any:
-    from seal_monitor.bags.scenario import Scenario, load_scenario  # noqa: PLC0415
+    from seal_monitor.bags.scenario import Scenario, load_scenario
 
     base: dict[str, Any] = {"duration_s": 10.0}
     if args.scenario:
@@ -184,9 +184,9 @@ def run(args: argparse.Namespace) -> int:
         _error(str(err))
         return 2
     try:
-        from seal_monitor import bags  # noqa: PLC0415
-        from seal_monitor.bags.scenario import save_scenario  # noqa: PLC0415
-    except Exception as err:  # noqa: BLE001 - a broken install is reported, not traced
+        from seal_monitor import bags
+        from seal_monitor.bags.scenario import save_scenario
+    except Exception as err:  # a broken install is reported, not traced
         _error(f"cannot load the bag tools: {type(err).__name__}: {err}")
         return 1
     try:
@@ -207,7 +207,7 @@ def run(args: argparse.Namespace) -> int:
     except OSError as err:
         _error(f"cannot write {args.out_bag}: {err.strerror or err}")
         return 1
-    except Exception as err:  # noqa: BLE001 - never a traceback for the user
+    except Exception as err:  # never a traceback for the user
         _error(f"writing {args.out_bag} failed: {type(err).__name__}: {err}")
         return 1
     if args.save_scenario:
