@@ -1,10 +1,12 @@
-"""The node's /diagnostics: the dict-level statuses of the twin (one per input channel, one
-for the twin itself) wrapped into ``diagnostic_msgs/DiagnosticArray``.
+"""The node's /diagnostics: the twin layer's composable tasks
+(:mod:`seal_monitor.twin.diagnostics`, shared with the offline ``analyze``, which writes the
+same array into its result bag) run once per period and wrapped into
+``diagnostic_msgs/DiagnosticArray``.
 
-The statuses are composed from per-channel tasks in the twin layer (shared with the offline
-``analyze``, which writes the same array into its result bag), as ``diagnostic_updater``
-composes its tasks into one array; this module adds what only the node knows (state file,
-QoS, executor load, uptime) to the twin's status and converts to messages.
+As ``diagnostic_updater`` composes per-channel tasks into one status array, the node's array
+is :func:`~seal_monitor.twin.diagnostics.standard_tasks`: a status per input channel and one
+for the twin, into which this module's :meth:`NodeDiagnostics.values` (what only the node
+knows: state file, QoS, executor load, uptime) go as the twin's extra task.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
-from ..twin import outputs
+from ..twin.diagnostics import DiagnosticTask, compose, standard_tasks
 from ..twin.monitor import SealMonitor
 from .messages import fill
 
@@ -58,9 +60,10 @@ class NodeDiagnostics:
         if duration_s > self.callback_max_s:
             self.callback_max_s = duration_s
 
-    def array(self, t_s: float, state_file: str, state_file_error: str) -> DiagnosticArray:
-        """The DiagnosticArray stamped ``t_s`` [s, node clock]; starts a new window."""
-        extra = {
+    def values(self, state_file: str, state_file_error: str) -> dict[str, Any]:
+        """The node's own values in the twin's status; starts a new ``callback_max_s``
+        window."""
+        values = {
             "state_file": state_file or "none",
             "state_file_error": state_file_error,
             "qos_reliability": self._qos_reliability,
@@ -68,5 +71,14 @@ class NodeDiagnostics:
             "uptime_s": time.monotonic() - self._t_wall0,
         }
         self.callback_max_s = 0.0
-        return diagnostic_array(outputs.diagnostics(self._monitor, t_s, self._node_name,
-                                                    extra=extra, reset_window=True))
+        return values
+
+    def tasks(self, state_file: str, state_file_error: str) -> list[DiagnosticTask]:
+        """The tasks of one array: the twin layer's standard ones with the node's values."""
+        return standard_tasks(self.values(state_file, state_file_error))
+
+    def array(self, t_s: float, state_file: str, state_file_error: str) -> DiagnosticArray:
+        """The DiagnosticArray stamped ``t_s`` [s, node clock]; starts a new window."""
+        return diagnostic_array(compose(self._monitor, t_s, self._node_name,
+                                        self.tasks(state_file, state_file_error),
+                                        reset_window=True))

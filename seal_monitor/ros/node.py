@@ -43,8 +43,9 @@ from seal_monitor_msgs.msg import AlarmState, GapPrediction, SealAlarm, Waveform
 
 from ..physics.presets import PresetError, list_presets
 from ..twin import outputs
-from ..twin.alarms import AlarmEvent
-from ..twin.monitor import MonitorConfig, SealMonitor, load_spec
+from ..twin.alarms import AlarmEvent, StandingAlarms
+from ..twin.feed import MonitorFeed
+from ..twin.monitor import MonitorConfig, MonitorOutput, SealMonitor, load_spec
 from ..twin.names import (
     ALARMS_TOPIC,
     ANGLE_TOPIC,
@@ -78,7 +79,8 @@ INJECT_ENV = "SEAL_MONITOR_INJECT_MODEL_FAULT_AT"
 
 
 class SealMonitorNode(Node):
-    """One seal's twin as a ROS 2 node."""
+    """One seal's twin as a ROS 2 node: drives a :class:`MonitorFeed` from its callbacks and
+    timers and is the feed's sink (``on_output``, ``on_events``, ``on_state`` publish)."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
@@ -101,6 +103,7 @@ class SealMonitorNode(Node):
         self._state_file = resolve_state_file(gv("state_file"), seal_id)
         self._store = AlarmStateFile(self._state_file, self.monitor.alarms, self.get_logger())
         self._store.restore()
+        self.feed = MonitorFeed(self.monitor, self)
         rel = gv("qos.reliability")
         qos = node_profiles(gv("qos.depth"), rel)
         self.pub_gap = self.create_publisher(GapPrediction, GAP_TOPIC, qos.gap)
@@ -117,13 +120,12 @@ class SealMonitorNode(Node):
                                              self._publish_answer)
         self._diag = NodeDiagnostics(self.monitor, self.get_fully_qualified_name(), rel,
                                      t_wall0)
-        self._state_version = -1
         self.create_timer(float(gv("diagnostics_period_s")), self._on_diagnostics)
         self.create_timer(TICK_PERIOD_S, self._on_tick)
         self.create_timer(WORK_PERIOD_S, self._on_work, clock=Clock(
             clock_type=ClockType.STEADY_TIME))
-        self._publish_state(force=True)
-        self._params.start(self._publish_state)
+        self.feed.publish_state(force=True)
+        self._params.start(self.feed.publish_state)
         self.get_logger().info(
             f"seal_monitor: {self.monitor.model_name}, seal_id {seal_id}, equilibrium gap "
             f"{self.monitor.equilibrium_gap_m * 1e6:.3f} um, "
@@ -176,12 +178,8 @@ class SealMonitorNode(Node):
         clock: float | None = self._clock_s()
         if clock == 0.0:
             clock = None  # sim time before the first /clock: arrival time unknown yet
-        if channel == "axial":
-            self.monitor.push_axial(stamp_s(msg.header.stamp), msg.sample_rate_hz, samples(msg),
-                                    msg.header.frame_id, clock_s=clock, defer=True)
-        else:
-            self.monitor.push_angle(stamp_s(msg.header.stamp), msg.sample_rate_hz, samples(msg),
-                                    clock_s=clock, defer=True)
+        self.feed.push(channel, stamp_s(msg.header.stamp), msg.sample_rate_hz, samples(msg),
+                       msg.header.frame_id, clock_s=clock, defer=True)
 
     def _drain(self, limit: int = 5000) -> int:
         """Take every block waiting in the subscriptions' queues now (the executor takes one
@@ -212,8 +210,7 @@ class SealMonitorNode(Node):
 
     def _work(self) -> None:
         """Shed what waited too long, then process for at most WORK_BUDGET_S."""
-        self.monitor.shed_stale_backlog()
-        self._emit(self.monitor.process(max_wall_s=WORK_BUDGET_S))
+        self.feed.process(max_wall_s=WORK_BUDGET_S)
 
     def _on_work(self) -> None:
         def run() -> None:
@@ -222,26 +219,21 @@ class SealMonitorNode(Node):
                 self._work()
         self._timed(run)
 
-    def _emit(self, outs: Iterable[Any]) -> None:
-        for out in outs:
-            self.pub_gap.publish(fill(GapPrediction(), outputs.gap_prediction(self.monitor,
-                                                                              out)))
-            self._publish_events(out.events)
-        self._publish_events(self.monitor.take_events())
-        self._publish_state()
+    # -------------------------------------------------------------- the feed's sink
+    def on_output(self, out: MonitorOutput) -> None:
+        """One axial block's output: its GapPrediction."""
+        self.pub_gap.publish(fill(GapPrediction(), outputs.gap_prediction(self.monitor, out)))
 
-    def _publish_events(self, events: Iterable[AlarmEvent]) -> None:
+    def on_events(self, events: Iterable[AlarmEvent]) -> None:
+        """Alarm events: a SealAlarm each."""
         for ev in events:
             self.pub_alarm.publish(fill(SealAlarm(), outputs.seal_alarm(ev)))
 
-    def _publish_state(self, force: bool = False) -> None:
-        mgr = self.monitor.alarms
-        if not force and not mgr.changed_since(self._state_version):
-            return
-        st = mgr.standing()
-        self._state_version = st.version
+    def on_state(self, st: StandingAlarms) -> None:
+        """The standing alarms changed: persisted before it is announced (a kill loses
+        nothing shown), then the latched AlarmState."""
         if st.version != self._store.saved_version:
-            self.save_state()  # persisted before it is announced: a kill loses nothing shown
+            self.save_state()
         msg = AlarmState()
         d = outputs.alarm_state(st)
         alarms = d.pop("alarms")
@@ -249,10 +241,16 @@ class SealMonitorNode(Node):
         msg.alarms = [fill(SealAlarm(), a) for a in alarms]
         self.pub_state.publish(msg)
 
+    def on_timer(self, t_s: float) -> None:
+        """Offline timers only (the node has its own): nothing."""
+
+    def on_diagnostics(self, t_s: float) -> None:
+        """Offline timers only (the node's /diagnostics timer publishes): nothing."""
+
     def _publish_answer(self, events: Iterable[AlarmEvent]) -> None:
         """After an operator request: its events, then the new alarm state."""
-        self._publish_events(events)
-        self._publish_state()
+        self.feed.emit_events(list(events))
+        self.feed.publish_state()
 
     def save_state(self) -> bool:
         """Write the state file (atomic); False (logged) when it cannot be written."""
@@ -266,8 +264,7 @@ class SealMonitorNode(Node):
             if clock == 0.0:  # sim time, no /clock yet: no time base to judge anything by
                 self._work()
                 return
-            self._publish_events(self.monitor.tick(self.monitor.measurement_now(clock),
-                                                   clock_s=clock))
+            self.feed.tick(self.monitor.measurement_now(clock), clock_s=clock)
             self._work()
         self._timed(run)
 
@@ -282,7 +279,7 @@ class SealMonitorNode(Node):
         """Write the alarm state (and try a last state message) before the node goes."""
         self.save_state()
         try:
-            self._publish_state(force=True)
+            self.feed.publish_state(force=True)
         except Exception:  # the context may already be shutting down
             pass
 
