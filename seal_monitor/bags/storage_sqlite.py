@@ -10,10 +10,13 @@ Why a page scanner of our own and not SQLite's recovery route: SQLite's recovery
 (``sqlite3_recover``, the shell's ``.recover``) needs the ``sqlite_dbpage`` virtual table, which
 neither Python's ``sqlite3`` here (SQLite 3.40.1) nor the installed ``apsw`` (3.54.1, built
 without ``SQLITE_ENABLE_DBPAGE_VTAB``) provides (``SELECT * FROM sqlite_dbpage``: "no such
-table" in both, checked for issue 12); only the ``sqlite3`` command-line shell has it, and
-it is not a Python dependency of the package. No PyPI library reads rows from a SQLite file's
-pages. A rosbag2 ``messages`` row is four columns (id, topic_id, timestamp, data), so the
-scanner is small (about 80 lines) and tested (test_bagio.py).
+table" in both, checked for issue 12); only the ``sqlite3`` command-line shell has it, and it is
+not a Python dependency of the package. PyPI has forensic carvers (``sqlite-dissect``,
+``sqbrite``) and a rosbag2 repairer (``ros2bag-repairer`` 0.1.0); none is in the venv, each
+would be a new dependency for this last-resort path, and none was evaluated against the
+salvage test_bagio.py pins (rows in storage order, the loss counted), so they were not adopted.
+A rosbag2 ``messages`` row is four columns (id, topic_id, timestamp, data), so the scanner is
+small (about 80 lines) and tested (test_bagio.py).
 """
 
 from __future__ import annotations
