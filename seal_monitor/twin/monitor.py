@@ -275,7 +275,8 @@ class SealMonitor:
                 self._process_chunk(q, q.pos, i1)
             except Exception as exc:  # last line of defence
                 self._internal_error("process", exc)
-                self._give_up_chunk(q, q.pos, i1, f"internal error: {exc!r}")
+                self.predictor.give_up(q, q.pos, i1, f"internal error: {exc!r}",
+                                       self.stats[AXIAL])
             self.queue.measured(i1 - q.pos, time.perf_counter() - c0)
             q.pos = i1
             if q.pos >= q.n:
@@ -326,20 +327,6 @@ class SealMonitor:
                                       f"axial: {q.reject}")
         latency = max(time.monotonic() - q.wall_s, 0.0)
         return self.out_stats.rejected(q, events, notes, latency, self.config.max_block_samples)
-
-    def _give_up_chunk(self, q: _Queued, i0: int, i1: int, why: str) -> None:
-        """Count a chunk that could not be processed at all as rejected (model fault)."""
-        n = i1 - i0
-        st = self.stats[AXIAL]
-        st.samples_queued -= n
-        st.samples_rejected += n
-        st.samples_model_fault += n
-        q.rejected += n
-        q.gap.append(np.full(n, math.nan))
-        q.lift.append(np.full(n, math.nan))
-        q.notes.append(why)
-        self.twin.y = None  # re-initialise at the next sample
-        self.timeline.forget()
 
     def _internal_error(self, where: str, exc: BaseException) -> None:
         self.internal_errors += 1

@@ -14,6 +14,7 @@ from .advance import TwinDriver
 from .alarms import AlarmEvent, AlarmKind, AlarmManager, monitored_values
 from .align import AngleAlignment
 from .faults import ALERT, DANGER, MODEL_FAULTS, Faults
+from .inputs import ChannelStats
 from .queue import _Queued
 from .stream import BlockResult
 from .timeline import Continuity, Timeline
@@ -164,3 +165,16 @@ class Predictor:
                           "twin running after re-initialisation")
         self.measurement_processed_s += n * dt
         return res, gap, lift, n_fault
+
+    def give_up(self, q: _Queued, i0: int, i1: int, why: str, st: ChannelStats) -> None:
+        """Count a chunk that could not be processed at all as rejected (model fault)."""
+        n = i1 - i0
+        st.samples_queued -= n
+        st.samples_rejected += n
+        st.samples_model_fault += n
+        q.rejected += n
+        q.gap.append(np.full(n, math.nan))
+        q.lift.append(np.full(n, math.nan))
+        q.notes.append(why)
+        self.twin.y = None  # re-initialise at the next sample
+        self.timeline.forget()
