@@ -1,6 +1,6 @@
 """The report of ``seal-monitor analyze --report DIR``: figures (matplotlib, Agg) and report.md.
 
-:func:`write_report` takes an :class:`seal_monitor.bags.analyze.AnalysisResult` and writes into DIR:
+:func:`write_report` takes an :class:`seal_monitor.bags.results.AnalysisResult` and writes into DIR:
 
 - ``gap.png``: predicted minimum face gap over time (min/max envelope per 10 ms), the alarm
   intervals shaded (ALERT amber, DANGER red), the equilibrium gap and the contact line (4 sigma
@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from .analyze import AlarmEpisode, AnalysisResult, Spectrum, Zoom
+from .results import AlarmEpisode, AnalysisResult, Spectrum, Zoom
 
 __all__ = ["write_report", "fmt_value", "fmt_um"]
 
@@ -44,11 +44,11 @@ def _matplotlib() -> Any:
         if not (cfg and (os.access(cfg, os.W_OK) or (not cfg.exists()
                                                      and os.access(home, os.W_OK)))):
             os.environ["MPLCONFIGDIR"] = tempfile.mkdtemp(prefix="seal_monitor_mpl_")
-    import matplotlib  # noqa: PLC0415
+    import matplotlib
 
     matplotlib.use("Agg", force=False)
-    from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: PLC0415
-    from matplotlib.figure import Figure  # noqa: PLC0415
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
     return Figure, FigureCanvasAgg
 
@@ -415,6 +415,6 @@ def write_report(r: AnalysisResult, out_dir: str | os.PathLike[str]) -> list[Pat
 
 
 def _scenario_text(sc: dict[str, Any]) -> str:
-    import yaml  # noqa: PLC0415
+    import yaml
 
     return yaml.safe_dump(sc, sort_keys=False, default_flow_style=None).strip()

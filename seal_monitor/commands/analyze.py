@@ -72,32 +72,32 @@ def _error(text: str) -> None:
 
 
 class _Progress:
-    """A one-line progress bar on stderr (only when stderr is a terminal)."""
+    """The progress bar on stderr (tqdm; used only when stderr is a terminal): the fraction of
+    the bag read, the measurement time analysed and its real-time factor."""
 
     def __init__(self, stream: TextIO) -> None:
-        self.stream = stream
+        from tqdm import tqdm
+
+        self.bar = tqdm(total=1.0, desc="analyze", file=stream, leave=False, unit="bag",
+                        ascii=".#", bar_format="{desc} [{bar:30}] {percentage:5.1f}%{postfix}")
         self.t0 = time.perf_counter()
-        self.shown = False
 
     def __call__(self, fraction: float, measured_s: float) -> None:
-        width = 30
-        done = int(round(fraction * width))
+        """The bag read to ``fraction`` (0..1), ``measured_s`` [s] of data analysed."""
         wall = time.perf_counter() - self.t0
         rtf = f", {measured_s / wall:.2f}x real time" if wall > 0.5 and measured_s > 0 else ""
-        self.stream.write(f"\ranalyze [{'#' * done}{'.' * (width - done)}] "
-                          f"{fraction * 100:5.1f}%  {measured_s:8.2f} s of data{rtf}   ")
-        self.stream.flush()
-        self.shown = True
+        self.bar.n = fraction
+        self.bar.set_postfix_str(f"{measured_s:.2f} s of data{rtf}", refresh=False)
+        self.bar.refresh()
 
     def close(self) -> None:
-        if self.shown:
-            self.stream.write("\r" + " " * 78 + "\r")
-            self.stream.flush()
+        """Clear the bar's line."""
+        self.bar.close()
 
 
 def format_summary(r: Any) -> str:
     """The text summary printed on stdout."""
-    from seal_monitor.bags.report import fmt_um, fmt_value  # noqa: PLC0415
+    from seal_monitor.bags.report import fmt_um, fmt_value
 
     lines = [f"bags: {', '.join(r.bags)}",
              f"seal: {r.preset}: {r.model}" + (f" (file {r.seal_file})" if r.seal_file else ""),
@@ -136,10 +136,10 @@ def format_summary(r: Any) -> str:
 def run(args: argparse.Namespace) -> int:
     """Analyse, print, write the optional outputs; returns the exit status (see HELP)."""
     try:
-        from seal_monitor import bags  # noqa: PLC0415
-        from seal_monitor.bags.analyze import analyze_bag  # noqa: PLC0415
-        from seal_monitor.physics.presets import PresetError  # noqa: PLC0415
-    except Exception as err:  # noqa: BLE001 - a broken install is reported, not traced
+        from seal_monitor import bags
+        from seal_monitor.bags.analyze import analyze_bag
+        from seal_monitor.physics.presets import PresetError
+    except Exception as err:  # a broken install is reported, not traced
         _error(f"cannot load the analysis: {type(err).__name__}: {err}")
         return EXIT_ERROR
     angle_topic = None if args.no_angle else (args.angle_topic or "rotor/angle")
@@ -171,7 +171,7 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as err:
         _error(f"cannot set up the seal model: {err}")
         return EXIT_USAGE
-    except Exception as err:  # noqa: BLE001 - never a traceback for the user
+    except Exception as err:  # never a traceback for the user
         _error(f"the analysis failed: {type(err).__name__}: {err}")
         return EXIT_ERROR
     finally:
@@ -180,10 +180,10 @@ def run(args: argparse.Namespace) -> int:
     status = EXIT_OK
     if args.report:
         try:
-            from seal_monitor.bags.report import write_report  # noqa: PLC0415
+            from seal_monitor.bags.report import write_report
 
             files = write_report(result, args.report)
-        except Exception as err:  # noqa: BLE001
+        except Exception as err:
             _error(f"analysis done, but the report could not be written to {args.report}: "
                    f"{type(err).__name__}: {err}")
             status = EXIT_ERROR

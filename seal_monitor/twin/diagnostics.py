@@ -25,6 +25,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from .monitor import SealMonitor
+from .names import NODE_NAME
 from .outputs import header
 
 __all__ = [
@@ -230,7 +231,7 @@ def standard_tasks(extra: dict[str, Any] | None = None) -> list[DiagnosticTask]:
             CompositeTask("twin", [TwinTask(), AlarmsTask(), ExtraTask(extra)])]
 
 
-def compose(mon: SealMonitor, t_s: float, node_name: str = "seal_monitor",
+def compose(mon: SealMonitor, t_s: float, node_name: str = NODE_NAME,
             tasks: Sequence[DiagnosticTask] | None = None, reset_window: bool = False
             ) -> dict[str, Any]:
     """``diagnostic_msgs/DiagnosticArray`` at measurement/clock time ``t_s`` [s]: one status

@@ -2,7 +2,9 @@
 vibration and report the gap extremes and the alarms each point raises.
 
 Used by ``seal-monitor envelope`` (grids of frequency x amplitude, in parallel processes)
-and by the validation against the paper (``seal-monitor validate``). Pure numpy/scipy.
+and by the validation against the paper (``seal-monitor validate``). Pure numpy/scipy. The
+monitor is driven by the same :class:`~seal_monitor.twin.feed.MonitorFeed` loop as the live
+node and ``analyze``.
 """
 
 from __future__ import annotations
@@ -14,7 +16,8 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from .alarms import AlarmLevel, EventType
-from .monitor import MonitorConfig, SealMonitor, load_spec
+from .feed import MonitorFeed, NullSink
+from .monitor import MonitorConfig, MonitorOutput, SealMonitor, load_spec
 
 DEFAULT_FS_HZ = 20000.0
 
@@ -59,51 +62,72 @@ def vibration(freq_hz: float, amp_m: float, duration_s: float, fs_hz: float = DE
     return t, amp_m * env * s, angle_amp_rad * env * s
 
 
+class _PointSink(NullSink):
+    """What :func:`run_point` keeps of the monitor's outputs: the gap, lift-off, separation and
+    second-stop closings of each processed block, and the process alarms they raised. The
+    outputs of the final flush (``flushing``) give their gap only."""
+
+    def __init__(self, stop_iface: int | None) -> None:
+        self.stop_iface = stop_iface
+        self.flushing = False
+        self.ok = True
+        self.gaps: list[np.ndarray] = []
+        self.lifts: list[np.ndarray] = []
+        self.seps: list[np.ndarray] = []
+        self.stop_closed: list[np.ndarray] = []
+        self.raised: list[str] = []
+        self.worst = 0
+
+    def on_output(self, out: MonitorOutput) -> None:
+        """One output: its arrays, and the process alarms (kinds below 6) it raised."""
+        if self.flushing:
+            self.gaps.append(out.gap_m)
+            return
+        res = out.result
+        if res is None:
+            self.ok = False
+            return
+        self.ok = self.ok and res.ok
+        self.gaps.append(out.gap_m)
+        self.lifts.append(res.rotor_ring_liftoff_m)
+        self.seps.append(res.stator_separation_m)
+        if self.stop_iface is not None:
+            self.stop_closed.append(res.interface_contact[:, self.stop_iface])
+        for ev in out.events:
+            if ev.event == EventType.RAISED and ev.kind < 6:
+                self.raised.append(ev.alarm_id)
+                self.worst = max(self.worst, int(ev.level))
+
+
 def run_point(preset: str, freq_hz: float, amp_m: float, angle_amp_rad: float = 0.0,
               duration_s: float = 0.15, ramp_s: float = 0.02, fs_hz: float = DEFAULT_FS_HZ,
               block: int = 400) -> PointResult:
-    """Run one vibration case through the monitor and summarise it."""
+    """Run one vibration case (``freq_hz`` [Hz], axial amplitude ``amp_m`` [m], tilt
+    ``angle_amp_rad`` [rad], ``duration_s`` [s] faded in over ``ramp_s`` [s], sampled at
+    ``fs_hz`` [Hz] in blocks of ``block`` samples) through the monitor and summarise it."""
     spec = load_spec(preset=preset)
     use_angle = angle_amp_rad > 0
     mon = SealMonitor(spec, MonitorConfig(seal_id="envelope", use_angle=use_angle))
     t, z, a = vibration(freq_hz, amp_m, duration_s, fs_hz, ramp_s, angle_amp_rad)
-    gaps, lifts, seps = [], [], []
-    raised: list[str] = []
-    worst = 0
-    stop_closed = []
     stop_e = [e for e, n in enumerate(mon.twin.cc.element_names) if n.endswith("/stop")]
-    ok = True
+    sink = _PointSink(int(mon.twin.cc.eiface[stop_e[0]]) if stop_e else None)
+    feed = MonitorFeed(mon, sink)
     for i in range(0, t.size, block):
         if use_angle:
-            mon.push_angle(float(t[i]), fs_hz, a[i:i + block])
-        outs = mon.push_axial(float(t[i]), fs_hz, z[i:i + block])
-        for o in outs:
-            if o.result is None:
-                ok = False
-                continue
-            ok = ok and o.result.ok
-            gaps.append(o.gap_m)
-            lifts.append(o.result.rotor_ring_liftoff_m)
-            seps.append(o.result.stator_separation_m)
-            if stop_e:
-                k = int(mon.twin.cc.eiface[stop_e[0]])
-                stop_closed.append(o.result.interface_contact[:, k])
-            for ev in o.events:
-                if ev.event == EventType.RAISED and ev.kind < 6:
-                    raised.append(ev.alarm_id)
-                    worst = max(worst, int(ev.level))
-    for o in mon.flush():
-        gaps.append(o.gap_m)
-    gap = np.concatenate(gaps) if gaps else np.zeros(0)
-    lift = np.concatenate(lifts) if lifts else np.zeros(0)
-    sep = np.concatenate(seps) if seps else np.zeros(0)
+            feed.push("angle", float(t[i]), fs_hz, a[i:i + block])
+        feed.push("axial", float(t[i]), fs_hz, z[i:i + block])
+    sink.flushing = True
+    feed.flush()
+    gap = np.concatenate(sink.gaps) if sink.gaps else np.zeros(0)
+    lift = np.concatenate(sink.lifts) if sink.lifts else np.zeros(0)
+    sep = np.concatenate(sink.seps) if sink.seps else np.zeros(0)
     settle = min(int((2 * ramp_s) * fs_hz), max(gap.size - 1, 0))
     g = gap[settle:]
     g = g[np.isfinite(g)]
     first = np.nonzero(lift > 0)[0]
     impacts = 0
-    if stop_closed:
-        sc = np.concatenate(stop_closed).astype(int)
+    if sink.stop_closed:
+        sc = np.concatenate(sink.stop_closed).astype(int)
         impacts = int(np.sum(np.diff(sc) == 1))
     return PointResult(
         preset=preset, freq_hz=float(freq_hz), axial_amp_m=float(amp_m),
@@ -115,7 +139,8 @@ def run_point(preset: str, freq_hz: float, amp_m: float, angle_amp_rad: float = 
         separation_max_m=float(sep.max()) if sep.size else 0.0,
         separation_fraction=float(np.mean(sep > 1e-8)) if sep.size else 0.0,
         first_liftoff_s=float(t[first[0]]) if first.size else math.nan,
-        impacts=impacts, alarms=tuple(dict.fromkeys(raised)), worst_level=worst, ok=ok,
+        impacts=impacts, alarms=tuple(dict.fromkeys(sink.raised)), worst_level=sink.worst,
+        ok=sink.ok,
     )
 
 

@@ -12,6 +12,7 @@ import numpy as np
 
 from .alarms import AlarmEvent, StandingAlarms, to_sec_nanosec
 from .monitor import MonitorOutput, SealMonitor
+from .names import NODE_NAME
 
 
 def stamp(t_s: float) -> dict[str, int]:
@@ -127,7 +128,7 @@ def alarm_state(st: StandingAlarms) -> dict[str, Any]:
     }
 
 
-def diagnostics(mon: SealMonitor, t_s: float, node_name: str = "seal_monitor",
+def diagnostics(mon: SealMonitor, t_s: float, node_name: str = NODE_NAME,
                 extra: dict[str, Any] | None = None, reset_window: bool = False
                 ) -> dict[str, Any]:
     """diagnostic_msgs/DiagnosticArray: a status per input channel and one for the twin,
