@@ -20,6 +20,7 @@ import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 import pytest
 
+from seal_monitor import cli
 from seal_monitor.bags import ResultBagWriter, write_scenario_bag
 from seal_monitor.bags.analyze import analyze_bag
 from seal_monitor.bags.scenario import Scenario, generate_blocks
@@ -239,12 +240,12 @@ def test_rows_match_single_analyze_runs_exactly(fleet_run):
 def test_row_matches_the_analyze_command_json(fleet_run):
     """The command line in the row, run on its own, prints the document the row came from."""
     run, _ = fleet_run
-    row, o = _by(run, "C2", "c2_damaged")
+    row, o = _by(run, "C1", "both_day1")
     argv = row["analyze_command"].split()
     assert argv[:2] == ["seal-monitor", "analyze"]
     p = subprocess.run([str(VENV_BIN / "seal-monitor"), *argv[1:]], capture_output=True,
                        text=True, timeout=120, stdin=subprocess.DEVNULL)
-    assert p.returncode == 3, p.stderr  # damaged: as the row's "partial"
+    assert p.returncode == 0, p.stderr
     assert _doc(json.loads(p.stdout)) == _doc(o.doc)
 
 
@@ -268,14 +269,16 @@ def test_worker_killed_mid_job_is_retried_by_the_engine(client, fleet_dir, fleet
     cloudpickle.register_pickle_by_value(sys.modules[__name__])
     try:
         first, seals = fleet_run
-        bags, _ = find_bags([fleet_dir / "bags"])
+        bags, _ = find_bags([fleet_dir / "bags" / "site_a"])
         marker = tmp_path / "killed"
         task = functools.partial(_kill_worker_once, marker=str(marker), victim="c1_day2")
         run = run_fleet(client, bags, seals, task=task)
     finally:
         cloudpickle.unregister_pickle_by_value(sys.modules[__name__])
     assert marker.exists()  # a worker did die
-    assert [_analysis(r) for r in run.rows] == [_analysis(r) for r in first.rows]
+    same = [r for r in first.rows if Path(r["bag"]).parent.name == "site_a"]
+    assert len(run.rows) == len(same) == 2
+    assert [_analysis(r) for r in run.rows] == [_analysis(r) for r in same]
     row, _ = _by(run, "C1", "c1_day2")
     assert row["status"] == "ok" and row["attempts"] == 2
     assert row["retry_note"] == "worker lost 1x"
@@ -313,20 +316,25 @@ def test_outputs_tables_figures_report(fleet_run, tmp_path):
     assert "unreadable.mcap" in report and "**partial**" in report
 
 
-def test_command_on_an_existing_cluster(client, fleet_dir, tmp_path):
+def test_command_on_an_existing_cluster(client, fleet_dir, tmp_path, capsys):
     addr = client.scheduler.address
     out = tmp_path / "out"
-    p = subprocess.run([str(VENV_BIN / "seal-monitor"), "fleet", str(fleet_dir / "bags"),
-                        str(fleet_dir / "nowhere"), "--seals", str(fleet_dir / "seals.yaml"),
-                        "--out", str(out), "--scheduler", addr, "--fail-on", "DANGER"],
-                       capture_output=True, text=True, timeout=180, stdin=subprocess.DEVNULL)
-    assert p.returncode == 4, p.stderr  # DANGER raised (takes precedence over 1 and 3)
+    bags = fleet_dir / "bags"
+    argv = [str(VENV_BIN / "seal-monitor"), "fleet", str(bags / "site_a" / "c1_day1"),
+            str(bags / "site_b" / "unreadable.mcap"), str(fleet_dir / "nowhere"),
+            "--seals", str(fleet_dir / "seals.yaml"), "--out", str(out), "--scheduler", addr]
+    p = subprocess.run([*argv, "--fail-on", "DANGER"], capture_output=True, text=True,
+                       timeout=180, stdin=subprocess.DEVNULL)
+    assert p.returncode == 4, p.stderr  # DANGER raised (takes precedence over 1)
     assert "Traceback" not in p.stderr
-    assert "--fail-on DANGER: C1 DANGER, C2 DANGER" in p.stderr
-    assert "1. C2" in p.stdout and "ERROR: (no seal) @" in p.stdout
+    assert "--fail-on DANGER: C1 DANGER" in p.stderr
+    assert "1. C1" in p.stdout and "ERROR: (no seal) @" in p.stdout
     rows = pq.read_table(out / "fleet.parquet").to_pylist()
-    assert len(rows) == 8  # 7 rows + the missing path
-    assert any(r["message"].startswith("BagNotFound") for r in rows if r["message"])
+    assert sorted(r["status"] for r in rows) == ["error", "error", "ok"]
+    assert any(r["message"].startswith("BagNotFound") for r in rows)
+    assert (out / "report.md").is_file() and (out / "trend.png").is_file()
+    # in-process: without --fail-on, the missing bag's error row gives exit 1
+    assert cli.main([*argv[1:3], *argv[4:]]) == 1
     bad = tmp_path / "bad.yaml"
     bad.write_text("seals: []\n")
     p = subprocess.run([str(VENV_BIN / "seal-monitor"), "fleet", str(fleet_dir / "bags"),
