@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -393,14 +393,15 @@ def analyze_bag(
             # which processes each axial block at once instead of waiting for an angle
             cfg.use_angle = False
         mon = SealMonitor(spec, cfg)
-        eq = mon.equilibrium_gap_m
-        wall0 = time.perf_counter()
+        job = _Job(paths_list, spec.name, spec.model_type, str(seal_file) if seal_file else "",
+                   axial, angle, notes, sep_name, speed_rpm, mon.equilibrium_gap_m,
+                   out=str(out) if out is not None else None, setup0=setup0)
         desc = src.describe()
-        scenario = desc.scenario
+        job.desc = desc
+        if desc.scenario is not None and desc.scenario.speed_rpm > 0:
+            job.speed_rpm = desc.scenario.speed_rpm
         start_ns, end_ns = desc.start_ns, desc.end_ns
         span_ns = (end_ns - start_ns) if start_ns is not None and end_ns is not None else 0
-        if scenario is not None and scenario.speed_rpm > 0:
-            speed_rpm = scenario.speed_rpm
         ns = _namespace_of(axial)
         node_fqn = f"{ns}/{NODE_NAME}" if ns else f"/{NODE_NAME}"
         topics = None
@@ -422,33 +423,61 @@ def analyze_bag(
         raise
     finally:
         src.close()
+    return _result(job, mon, acc, run)
 
+
+@dataclass
+class _Job:
+    """What one analysis was asked and set up (for its result)."""
+
+    paths: list[str | Path]
+    preset: str  # the seal's name
+    model_type: str
+    seal_file: str
+    axial: str
+    angle: str | None
+    notes: list[str]
+    sep_name: str
+    speed_rpm: float
+    equilibrium_gap_m: float
+    out: str | None
+    setup0: float  # perf_counter at the start of the set-up [s]
+    wall0: float = field(default_factory=time.perf_counter)  # ... of the analysis proper [s]
+    desc: Any = None  # the bags' BagDescription
+
+
+def _result(job: _Job, mon: SealMonitor, acc: AnalysisState, run: _Run) -> AnalysisResult:
+    """The :class:`AnalysisResult` of a finished run (raises when nothing was readable)."""
     corruption = run.corruption
     origin = run.origin
     if origin is None:
         raise BagTopicMissing(
-            f"{', '.join(str(p) for p in paths_list)}: no readable {axial} message"
+            f"{', '.join(str(p) for p in job.paths)}: no readable {job.axial} message"
             + (f" ({corruption})" if corruption is not None else ""),
-            missing=[axial], available={})
-
+            missing=[job.axial], available={})
+    desc = job.desc
+    scenario = desc.scenario
+    sep_name = job.sep_name
+    shaft_hz = job.speed_rpm / 60.0
     episodes = acc.finish_alarms(mon, origin)
     chans = _channels(mon)
-    lost = [] if corruption is None else [_lost_dict(x, start_ns) for x in corruption.lost]
-    spectra = [s for s in (acc.welch["axial"].result("axial", "m", speed_rpm / 60.0),
-                           acc.welch["angle"].result("angle", "rad", speed_rpm / 60.0)
-                           if angle else None) if s is not None]
+    lost = [] if corruption is None else [_lost_dict(x, desc.start_ns) for x in corruption.lost]
+    spectra = [s for s in (acc.welch["axial"].result("axial", "m", shaft_hz),
+                           acc.welch["angle"].result("angle", "rad", shaft_hz)
+                           if job.angle else None) if s is not None]
+    notes = job.notes
     notes.extend(dict.fromkeys(mon.notes))
     return AnalysisResult(
-        bags=[str(p) for p in paths_list],
-        preset=spec.name,
-        seal_file=str(seal_file) if seal_file else "",
+        bags=[str(p) for p in job.paths],
+        preset=job.preset,
+        seal_file=job.seal_file,
         model=mon.model_name,
-        model_type=spec.model_type,
-        topics={"axial": axial, "angle": angle},
+        model_type=job.model_type,
+        topics={"axial": job.axial, "angle": job.angle},
         start_time_s=origin,
         duration_s=run.t_end - origin,
-        bag_start_ns=start_ns,
-        bag_end_ns=end_ns,
+        bag_start_ns=desc.start_ns,
+        bag_end_ns=desc.end_ns,
         blocks=acc.blocks,
         samples_in=sum(c["samples_received"] for c in chans.values()),
         samples_processed=sum(c["samples_processed"] for c in chans.values()),
@@ -459,7 +488,7 @@ def analyze_bag(
         gap_max_m=acc.gap_max,
         gap_mean_m=acc.gap_sum / acc.gap_n if acc.gap_n else math.nan,
         gap_min_time_s=acc.gap_min_t,
-        equilibrium_gap_m=eq,
+        equilibrium_gap_m=job.equilibrium_gap_m,
         contact_gap_m=contact_gap_m(mon),
         separation_name=sep_name,
         separation_max_m=acc.sep_max if sep_name else math.nan,
@@ -472,10 +501,10 @@ def analyze_bag(
         notes=notes,
         scenario=scenario.to_dict() if scenario is not None else None,
         setpoints={aid: sp.to_dict() for aid, sp in mon.alarms.setpoints.items()},
-        speed_rpm=speed_rpm,
-        wall_s=time.perf_counter() - wall0,
-        setup_s=wall0 - setup0,
-        out=str(out) if out is not None else None,
+        speed_rpm=job.speed_rpm,
+        wall_s=time.perf_counter() - job.wall0,
+        setup_s=job.wall0 - job.setup0,
+        out=job.out,
         gap=acc.env_gap.result(),
         separation=acc.env_sep.result() if sep_name else None,
         z0=acc.env_z0.result(),

@@ -82,6 +82,7 @@ class Peak:
     name: str  # e.g. "800.0 Hz" or "91.7 Hz (1x shaft, 5500 rpm)"
 
     def to_dict(self) -> dict[str, Any]:
+        """JSON form (NaN and infinities as None)."""
         return {"freq_hz": _jf(self.freq_hz), "psd": _jf(self.psd),
                 "amplitude": _jf(self.amplitude), "name": self.name}
 

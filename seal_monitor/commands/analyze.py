@@ -9,6 +9,8 @@ import sys
 import time
 from typing import Any, TextIO
 
+from seal_monitor.twin.names import ANGLE_TOPIC, AXIAL_TOPIC, DEFAULT_PRESET
+
 HELP = """Run the digital twin offline, at full speed, over the Waveform topics of one or several
 recorded bags (merged in time order), through the same monitor the live node runs, and report
 the predicted face gap and the alarms.
@@ -46,13 +48,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``seal-monitor analyze``."""
     parser.add_argument("bags", nargs="+", metavar="BAG", help="bag(s) to analyse, merged")
     seal = parser.add_mutually_exclusive_group()
-    seal.add_argument("--preset", default="", help="seal preset (default: n370, as the node)")
+    seal.add_argument("--preset", default="",
+                      help=f"seal preset (default: {DEFAULT_PRESET}, as the node)")
     seal.add_argument("--seal-file", default="", metavar="FILE",
                       help="seal data file in the preset format")
-    parser.add_argument("--axial-topic", default="rotor/axial_displacement", metavar="T",
-                        help="axial displacement topic (default rotor/axial_displacement)")
+    parser.add_argument("--axial-topic", default=AXIAL_TOPIC, metavar="T",
+                        help=f"axial displacement topic (default {AXIAL_TOPIC})")
     parser.add_argument("--angle-topic", default=None, metavar="T",
-                        help="angle topic (default rotor/angle when the bag has it)")
+                        help=f"angle topic (default {ANGLE_TOPIC} when the bag has it)")
     parser.add_argument("--no-angle", action="store_true",
                         help="ignore the angle topic: axial-only (node: use_angle:=false)")
     parser.add_argument("--json", action="store_true", help="print a JSON document on stdout")
@@ -142,7 +145,7 @@ def run(args: argparse.Namespace) -> int:
     except Exception as err:  # a broken install is reported, not traced
         _error(f"cannot load the analysis: {type(err).__name__}: {err}")
         return EXIT_ERROR
-    angle_topic = None if args.no_angle else (args.angle_topic or "rotor/angle")
+    angle_topic = None if args.no_angle else (args.angle_topic or ANGLE_TOPIC)
     progress = None
     if not args.no_progress and sys.stderr.isatty():
         progress = _Progress(sys.stderr)

@@ -7,6 +7,8 @@ import csv
 import sys
 from pathlib import Path
 
+from seal_monitor.twin.names import DEFAULT_PRESET
+
 HELP = """Map a seal's operating envelope: over a grid of axial vibration frequency and
 amplitude (optionally with a tilt amplitude), run the twin and alarms as live and record the
 minimum and maximum gap, rotor ring lift-off and the worst alarm each point raises. Writes a
@@ -27,7 +29,8 @@ def _floats(text: str) -> list[float]:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Preset(s), grid, output."""
-    parser.add_argument("--preset", default="n370", help="seal preset (default n370)")
+    parser.add_argument("--preset", default=DEFAULT_PRESET,
+                        help=f"seal preset (default {DEFAULT_PRESET})")
     parser.add_argument("--compare", metavar="PRESET", help="a second preset beside it")
     parser.add_argument("--freq", type=_floats, default=_floats("100:2500:13"),
                         help="frequencies [Hz]: start:stop:count or a,b,c (default 100:2500:13)")
