@@ -18,6 +18,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from seal_monitor_msgs.msg import AlarmState, GapPrediction, SealAlarm
 
+from ..twin.alarms import AlarmKind
 from ..twin.names import ALARMS_TOPIC, GAP_TOPIC, STATE_TOPIC
 from .alarm_client import full_name
 from .messages import stamp_s
@@ -29,9 +30,8 @@ __all__ = ["KIND_NAMES", "WATCH_NODE_NAME", "SealView", "Watcher", "format_alarm
 #: The console's node name (``_<pid>`` appended by :func:`run_watch`).
 WATCH_NODE_NAME = "seal_monitor_watch"
 
-KIND_NAMES = {1: "FACE_CONTACT", 2: "LOW_GAP", 3: "ROTOR_RING_SEPARATION",
-              4: "STATOR_RING_SEPARATION", 5: "GAP_OPENING", 6: "SENSOR_FAULT",
-              7: "MODEL_FAULT"}
+#: SealAlarm.kind -> its name (the alarm manager's table, not a copy).
+KIND_NAMES = {k.value: k.name for k in AlarmKind}
 
 
 def _num(x: float, scale: float = 1.0, fmt: str = ".3f") -> str:
