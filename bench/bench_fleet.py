@@ -14,10 +14,15 @@ their disk cache) and the job is then timed: :func:`seal_monitor.fleet.run_fleet
 first submit to the last result (planning tasks included; the outputs are not written).
 Best of ``--repeat`` runs (default 1; the machine is shared).
 
-Printed: wall time per configuration, the speed-up (target 1.8x on 2 cores), the parallel
-efficiency (sum of task wall times / (wall x workers)), the throughput per core in hours of bag
-per minute, and by calculation from it the cost of a 100-seal, one-year fleet (876,000 h of
-bag, recorded continuously) on N workers.
+Printed per configuration: wall time, the share of the time the workers had a task, and the
+CPU time the tasks obtained (the machine is shared: on a loaded machine a worker gets a fraction
+of a core). Then the speed-up of 2 workers over 1 (target 1.8x on 2 cores), measured in wall
+time, and as it would be on cores of their own: task CPU time / (workers x busy share), which
+keeps the engine's idle gaps and any CPU cost of running two workers side by side but not the
+other programs' load. The throughput per core in hours of bag per minute (per minute of wall
+time on the shared core, and per CPU-minute), and, by calculation from the per-CPU-minute
+figure, the cost of a 100-seal, one-year fleet (876,000 h of bag, recorded continuously) on N
+workers.
 
     .venv/bin/python bench/bench_fleet.py [--seals 4] [--bags-per-seal 2] [--duration 60]
         [--workers 1,2] [--repeat 1] [--cache-dir DIR]
@@ -110,8 +115,9 @@ def run_config(workers: int, bags: list[Path], seals: list, warm_bag: Path,
             if bad:
                 raise SystemExit(f"fleet rows not ok: {bad[:2]}")
             bag_s = sum(r["duration_s"] for r in run.rows)
-            task_s = sum(r["wall_s"] or 0.0 for r in run.rows)
-            res = {"wall_s": run.wall_s, "bag_s": bag_s, "task_s": task_s,
+            task_s = sum(o.wall_s for o in run.outcomes)
+            cpu_s = sum(o.cpu_s for o in run.outcomes)
+            res = {"wall_s": run.wall_s, "bag_s": bag_s, "task_s": task_s, "cpu_s": cpu_s,
                    "load": load, "startup_s": startup,
                    "warm_s": max(warm.values()) if warm else 0.0}
             if best is None or res["wall_s"] < best["wall_s"]:
@@ -145,22 +151,30 @@ def main() -> int:
     for w in n_workers:
         r = run_config(w, bags, seals, seals_file.parent / "warm", args.repeat)
         results[w] = r
-        eff = r["task_s"] / (r["wall_s"] * w)
+        busy = r["task_s"] / (r["wall_s"] * w)
+        r["dedicated_s"] = r["cpu_s"] / (w * busy)  # the wall time on w cores of our own
         print(f"  {w} worker(s): {r['wall_s']:7.2f} s wall ({r['bag_s'] / r['wall_s']:.1f}x "
-              f"real time), tasks {r['task_s']:.1f} s, efficiency {eff * 100:.0f} %, "
-              f"load {r['load']:.2f} at start; cluster start {r['startup_s']:.1f} s, "
-              f"warm-up {r['warm_s']:.1f} s")
+              f"real time); tasks {r['task_s']:.1f} s wall, {r['cpu_s']:.1f} s CPU "
+              f"({r['cpu_s'] / r['wall_s']:.2f} cores obtained); workers busy "
+              f"{busy * 100:.0f} % of the time; load {r['load']:.2f} at start; cluster "
+              f"start {r['startup_s']:.1f} s, warm-up {r['warm_s']:.1f} s")
     if 1 in results and 2 in results:
         sp = results[1]["wall_s"] / results[2]["wall_s"]
-        print(f"  speed-up 2 workers vs 1: {sp:.2f}x (target {TARGET_SPEEDUP}x)")
+        sp_ded = results[1]["dedicated_s"] / results[2]["dedicated_s"]
+        print(f"  speed-up 2 workers vs 1: measured {sp:.2f}x (wall, on the shared machine); "
+              f"on dedicated cores {sp_ded:.2f}x (task CPU time / (workers x busy share)); "
+              f"target {TARGET_SPEEDUP}x")
     base_w = min(results)
     r = results[base_w]
     per_core = r["bag_s"] / 3600.0 / (r["wall_s"] / 60.0) / base_w
+    per_cpu = r["bag_s"] / 3600.0 / (r["cpu_s"] / 60.0)
     print(f"  throughput per core ({base_w} worker): {per_core:.3f} h of bag per minute "
-          f"({per_core * 60:.1f} h of bag per core-hour)")
+          f"of wall time (shared core), {per_cpu:.3f} h of bag per CPU-minute (a core of "
+          "its own)")
+    per_core = per_cpu
     core_h = FLEET_HOURS / per_core / 60.0
-    print(f"  {FLEET_SEALS}-seal, one-year fleet ({FLEET_HOURS:,} h of bag): "
-          f"{core_h:,.0f} core-hours")
+    print(f"  {FLEET_SEALS}-seal, one-year fleet ({FLEET_HOURS:,} h of bag), from "
+          f"{per_core:.3f} h per CPU-minute: {core_h:,.0f} core-hours")
     for n in (1, 2, 8, 32, 128, 512):
         wall_h = core_h / n
         print(f"    on {n:>3} workers: {wall_h:10,.1f} h ({wall_h / 24:8,.1f} days)")

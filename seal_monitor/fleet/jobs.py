@@ -51,8 +51,8 @@ class Outcome:
     """What a task found.
 
     ``doc``: the ``analyze --json`` document (``None`` when nothing was analysed);
-    ``error``: why not (``"Type: message"``); ``seal_id``/``bag`` name the row; ``wall_s``:
-    the task's wall time [s]; ``pid``: the worker process that ran it.
+    ``error``: why not (``"Type: message"``); ``seal_id``/``bag`` name the row; ``wall_s``,
+    ``cpu_s``: the task's wall and CPU time (its worker process) [s]; ``pid``: that process.
     """
 
     seal_id: str
@@ -62,6 +62,7 @@ class Outcome:
     command: str = ""
     wall_s: float = 0.0
     pid: int = 0
+    cpu_s: float = 0.0
     skipped: bool = False  # the bag holds none of the seals' topics (not an error)
 
 
@@ -132,13 +133,15 @@ def analyse_job(job: Job) -> Outcome:
     from ..bags import BagError
     from ..bags.analyze import analyze_bag
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     try:
         result = analyze_bag([job.bag], **job.analyze_kwargs())
     except (BagError, OSError, ValueError) as err:
         return Outcome(job.seal.seal_id, job.bag, error=_err(err), command=job.command_line(),
-                       wall_s=time.perf_counter() - t0, pid=os.getpid())
+                       wall_s=time.perf_counter() - t0, cpu_s=time.process_time() - c0,
+                       pid=os.getpid())
     doc = result.to_dict()
     doc["report"] = None  # as analyze --json without --report
     return Outcome(job.seal.seal_id, job.bag, doc=doc, command=job.command_line(),
-                   wall_s=time.perf_counter() - t0, pid=os.getpid())
+                   wall_s=time.perf_counter() - t0, cpu_s=time.process_time() - c0,
+                   pid=os.getpid())

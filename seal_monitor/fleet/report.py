@@ -195,21 +195,32 @@ def _trend_figure(trend: Sequence[Mapping[str, Any]], path: Path) -> None:
 
 def _risk_figure(ranked: Sequence[SealRisk], path: Path) -> None:
     figure_cls, canvas_cls = _matplotlib()
+    from matplotlib.patches import Patch
+
     n = max(len(ranked), 1)
-    fig = figure_cls(figsize=(8, 1.2 + 0.4 * n), dpi=_DPI)
+    fig = figure_cls(figsize=(9, 1.6 + 0.4 * n), dpi=_DPI)
     canvas_cls(fig)
-    ax = fig.subplots()
-    labels = [s.seal_id for s in ranked][::-1]
-    vals = [s.gap_min_ratio if s.gap_min_ratio is not None else 0.0 for s in ranked][::-1]
-    cols = [_LEVEL_COLOURS[s.worst_level] for s in ranked][::-1]
-    ax.barh(labels, vals, color=cols)
-    for y, s in enumerate(ranked[::-1]):
-        ax.text(0.01, y, f" sep {s.separation_s_per_h:.0f} s/h", va="center", fontsize=8)
-    ax.set_xlabel("smallest minimum gap / equilibrium gap (colour: worst level; top: "
-                  "highest risk)")
-    ax.set_xlim(left=0)
-    ax.grid(True, axis="x", alpha=0.3)
-    fig.tight_layout()
+    ax_gap, ax_sep = fig.subplots(1, 2, sharey=True)
+    order = list(ranked)[::-1]  # highest risk at the top
+    labels = [s.seal_id for s in order]
+    cols = [_LEVEL_COLOURS[s.worst_level] for s in order]
+    ratios = [s.gap_min_ratio if s.gap_min_ratio is not None else 0.0 for s in order]
+    ax_gap.barh(labels, ratios, color=cols)
+    for y, s in enumerate(order):
+        if s.gap_min_ratio is None:
+            ax_gap.text(0.02, y, "n/a (no gas film)", va="center", fontsize=8,
+                        transform=ax_gap.get_yaxis_transform())
+    ax_gap.set_xlabel("smallest minimum gap / equilibrium gap")
+    ax_sep.barh(labels, [s.separation_s_per_h for s in order], color=cols)
+    ax_sep.set_xlabel("time in separation [s per hour of bag]")
+    for ax in (ax_gap, ax_sep):
+        ax.set_xlim(left=0)
+        ax.grid(True, axis="x", alpha=0.3)
+    fig.legend(handles=[Patch(color=c, label=lv or "no alarm")
+                        for lv, c in _LEVEL_COLOURS.items()],
+               loc="upper center", ncol=3, fontsize=8, frameon=False,
+               title="colour: worst seal-condition alarm; top: highest risk", title_fontsize=8)
+    fig.tight_layout(rect=(0, 0, 1, 1.0 - 0.9 / (1.6 + 0.4 * n)))
     fig.savefig(path)
 
 
