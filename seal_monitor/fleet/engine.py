@@ -124,7 +124,10 @@ def _row(o: Outcome, attempts: tuple[int, int] | None) -> dict[str, Any]:
                         status="skipped" if o.skipped else "error")
     row["wall_s"] = o.wall_s or None
     row["analyze_command"] = o.command or None
-    if attempts is not None:
+    if attempts is None:  # the scheduler did not say (run_on_scheduler refused)
+        row["attempts"] = None
+        row["retry_note"] = "attempts not known"
+    else:
         lost, raised = attempts
         row["attempts"] = 1 + lost + raised
         notes = ([f"worker lost {lost}x"] if lost else []) + ([f"raised {raised}x"]
@@ -217,8 +220,7 @@ def run_fleet(
     rows_out: list[tuple[dict[str, Any], Outcome]] = []
     for key, o in outcomes.items():
         base = key.split("-row")[0] if key in plan_rows else key
-        att = info.get(base) if base in info else None
-        rows_out.append((_row(o, att), o))
+        rows_out.append((_row(o, info.get(base)), o))
     rows_out.sort(key=lambda ro: _sort_key(ro[0]))
     found_ids = {j.seal.seal_id for j in jobs.values()} | {
         o.seal_id for o in outcomes.values() if o.seal_id}
