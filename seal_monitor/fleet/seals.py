@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import fnmatch
 import os
+import shlex
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -88,13 +89,7 @@ class Seal:
             parts.append("--no-angle")
         elif self.angle_explicit or self.angle_topic != ANGLE_TOPIC:
             parts += ["--angle-topic", self.angle_topic]
-        return " ".join(_quote(p) for p in parts)
-
-
-def _quote(s: str) -> str:
-    import shlex
-
-    return shlex.quote(s)
+        return " ".join(shlex.quote(p) for p in parts)
 
 
 def _text(where: str, key: str, value: Any) -> str:
