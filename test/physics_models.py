@@ -14,7 +14,7 @@ from seal_monitor.physics.chain import (
     Linear,
     Ring,
 )
-from seal_monitor.physics.filmlaws import PowerLawFilm
+from seal_monitor.physics.film import PowerLawFilm
 
 RO, RI = 0.1125, 0.08985
 RG = float(np.sqrt((RO**2 + RI**2) / 4))

@@ -30,6 +30,7 @@ from seal_monitor.physics.film import (
     solve_film,
     solve_reynolds_2d,
 )
+from seal_monitor.physics.film.ngt import FaceModel
 
 SEALS = ("n370", "type28sc", "nc63")
 UM = 1e-6
@@ -754,7 +755,7 @@ def test_pumping_dominated_low_pressure_film():
     for rpm, stiff in ((3076.0, False), (10000.0, True)):
         g, op = _single_band_seal(**_KW, angle_deg=5.0, p2_mpa=0.111328125, rpm=rpm)
         h = 0.5 * UM
-        model = film._Model(g, op, None)
+        model = FaceModel(g, op, None)
         assert model.outward
         assert bool(model.stiff(model.coeffs(np.array([h])))[0][0]) is stiff
         with warnings.catch_warnings():
