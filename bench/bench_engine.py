@@ -3,7 +3,8 @@ cases with impacts, in 20 ms blocks (the live node's): samples per second and re
 factor on one core, with what the engine did per sample (Rosenbrock steps, rejected steps,
 events, share of samples on the exact linear fast path).
 
-    .venv/bin/python bench/bench_engine.py [--quick] [--baseline COMMIT]
+    .venv/bin/python bench/bench_engine.py [--quick] [--baseline COMMIT] [--presets A,B]
+                                            [--case TEXT ...]
 
 --baseline COMMIT also times the engine as it was at COMMIT (e.g. 4624e63) on the same runs.
 """
@@ -38,17 +39,24 @@ def main(argv: list[str] | None = None) -> list[dict]:
     ap.add_argument("--quick", action="store_true", help="shorter runs")
     ap.add_argument("--baseline", metavar="COMMIT", help="also time the engine at COMMIT")
     ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--presets", help="comma-separated presets to run (default: all)")
+    ap.add_argument("--case", action="append", default=[], metavar="TEXT",
+                    help="run only the cases whose label contains TEXT (repeatable)")
     args = ap.parse_args(argv)
+    only = set(args.presets.split(",")) if args.presets else None
     base = None
     if args.baseline:
         try:
             base = C.baseline(args.baseline)
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:
             print(f"  baseline {args.baseline}: not available ({exc})")
     print("Benchmark 1: engine throughput at 20 kHz, 20 ms blocks (best of "
           f"{args.repeat}; CPU time of this thread, wall time in brackets)")
     rows, results = [], []
     for preset, label, f, amp, ang, dur, kw in cases(args.quick):
+        if (only is not None and preset not in only) or (
+                args.case and not any(c in label for c in args.case)):
+            continue
         cc, why = C.try_compiled(preset)
         if cc is None:
             rows.append([preset, label, "does not build", why[:60], "", "", "", "", ""])

@@ -99,7 +99,7 @@ def try_compiled(preset: str):
     """(CompiledChain, None) or (None, why it does not build)."""
     try:
         return compiled(preset), None
-    except Exception as exc:  # noqa: BLE001 - a benchmark reports, it does not fail
+    except Exception as exc:  # a benchmark reports, it does not fail
         return None, f"{type(exc).__name__}: {exc}"
 
 
@@ -181,34 +181,43 @@ def table(rows: list[list[str]], header: list[str]) -> str:
 
 
 def baseline(commit: str):
-    """The integrator as it was at `commit`: engine.py, twin.py and chain.py read with
-    ``git show``, the rest of the physics package (film model, presets) from the working
-    tree, so both sides run the same seal model. Written to a temporary folder as the package
-    ``seal_monitor_base``. Returns (twin module, build function) or raises RuntimeError."""
+    """The engine as it was at `commit`: the physics package, the presets and the streaming
+    twin (twin/stream.py, or physics/twin.py before the twin package) read with ``git show``
+    and written to ``/tmp/seal_monitor_base-<commit>`` as the package ``seal_monitor_base``
+    (written once, so numba's disk cache of a second run is reused). The whole physics
+    package comes from the commit, so the base side does not depend on work in progress in
+    the working tree. Returns (twin module, build function) or raises RuntimeError."""
     import importlib
     import subprocess
-    import tempfile
 
-    root = Path(tempfile.mkdtemp(prefix="seal_monitor_base-"))
-    pkg = root / "seal_monitor_base"
-    src = REPO / "seal_monitor"
-    files = {p.relative_to(src): p.read_text()
-             for p in list((src / "physics").glob("*.py")) + list((src / "presets").glob("*"))
-             if p.is_file()}
-    for name in ("engine.py", "twin.py", "chain.py"):
+    def git(*args: str) -> str:
         try:
-            files[Path("physics") / name] = subprocess.run(
-                ["git", "-C", str(REPO), "show", f"{commit}:seal_monitor/physics/{name}"],
-                check=True, capture_output=True, text=True).stdout
+            return subprocess.run(["git", "-C", str(REPO), *args], check=True,
+                                  capture_output=True, text=True).stdout
         except (OSError, subprocess.CalledProcessError) as exc:
-            raise RuntimeError(f"cannot read {name} at {commit}: {exc}") from exc
-    for rel, text in files.items():
-        dest = pkg / rel
-        dest.parent.mkdir(parents=True, exist_ok=True)
-        dest.write_text(text.replace("seal_monitor.physics", "seal_monitor_base.physics"))
-    (pkg / "__init__.py").write_text("")
-    sys.path.insert(0, str(root))
-    twin = importlib.import_module("seal_monitor_base.physics.twin")
+            raise RuntimeError(f"git {' '.join(args)}: {exc}") from exc
+
+    sha = git("rev-parse", "--short", commit).strip()
+    root = Path(f"/tmp/seal_monitor_base-{sha}")
+    pkg = root / "seal_monitor_base"
+    names = git("ls-tree", "-r", "--name-only", sha, "seal_monitor/physics",
+                "seal_monitor/presets", "seal_monitor/twin/stream.py").split()
+    if not (pkg / "__init__.py").exists():
+        for name in names:
+            rel = Path(name).relative_to("seal_monitor")
+            dest = pkg / rel
+            dest.parent.mkdir(parents=True, exist_ok=True)
+            text = git("show", f"{sha}:{name}")
+            dest.write_text(text.replace("seal_monitor.physics", "seal_monitor_base.physics"))
+        for sub in ("", "twin"):
+            init = pkg / sub / "__init__.py"
+            init.parent.mkdir(parents=True, exist_ok=True)
+            init.write_text("")
+    if str(root) not in sys.path:
+        sys.path.insert(0, str(root))
+    twin_mod = ("seal_monitor_base.twin.stream" if "seal_monitor/twin/stream.py" in names
+                else "seal_monitor_base.physics.twin")
+    twin = importlib.import_module(twin_mod)
     chain = importlib.import_module("seal_monitor_base.physics.chain")
     presets = importlib.import_module("seal_monitor_base.physics.presets")
 

@@ -3,7 +3,9 @@
 A seal is a chain ``rotor face -> interface 0 -> ring 1 -> interface 1 -> ... -> ring N ->
 interface N -> housing``. Each interface holds elements acting in parallel (springs, dampers,
 Coulomb friction, unilateral seats/stops, gas or liquid film). The paper's one-, two- and
-three-mass seals are configurations of this one chain (see :mod:`.presets`).
+three-mass seals are configurations of this one chain (see :mod:`.presets`). The elements
+(:mod:`.elements`) each fill their own row of the engine's arrays; this module compiles a
+chain of them (:func:`compile_chain`) into :class:`CompiledChain`.
 
 Units: SI throughout. Axial coordinate positive from the rotor face towards the housing;
 displacements are measured from static equilibrium. Element forces are positive when they
@@ -13,165 +15,44 @@ push the two bodies they join apart.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Protocol
 
 import numpy as np
 
 from . import engine as E
+from .elements import (
+    ChainModel,
+    Contact,
+    Element,
+    EngineRow,
+    FilmLaw,
+    Friction,
+    GasFilmElement,
+    Interface,
+    InterfaceContext,
+    Linear,
+    LiquidFilmElement,
+    Ring,
+)
+from .errors import ChainError
+from .film.hermite import hermite_eval_engine as _hermite_in
+from .film.table import ENGINE_TABLE_NAMES, KIND_LOG, FilmTable
 
-
-class FilmLaw(Protocol):
-    """What a gas film model supplies (all vectorised over the gap h [m])."""
-
-    def force_n(self, h_m: np.ndarray) -> np.ndarray: ...  # opening force [N]
-
-    def stiffness_n_per_m(self, h_m: np.ndarray) -> np.ndarray: ...  # -dF/dh [N/m]
-
-    def k_inf_n_per_m(self, h_m: np.ndarray) -> np.ndarray: ...  # locked-gas stiffness [N/m]
-
-    def squeeze_damping_n_s_per_m(self, h_m: np.ndarray) -> np.ndarray: ...  # C0 [N s/m]
-
-    def tilt_stiffness_n_m_per_rad(self, h_m: np.ndarray) -> np.ndarray: ...
-
-    def tilt_damping_n_m_s_per_rad(self, h_m: np.ndarray) -> np.ndarray: ...
-
-    def equilibrium_gap_m(self, closing_force_n: float) -> float: ...
-
-
-@dataclass(frozen=True)
-class Ring:
-    """A rigid ring: mass [kg] and tilt moment of inertia about a diameter [kg m^2]."""
-
-    name: str
-    mass_kg: float
-    tilt_inertia_kg_m2: float
-
-
-@dataclass(frozen=True)
-class Linear:
-    """Spring and viscous damper, axial and tilt; preload_n is its static force [N]."""
-
-    stiffness_n_per_m: float = 0.0
-    damping_n_s_per_m: float = 0.0
-    tilt_stiffness_n_m_per_rad: float = 0.0
-    tilt_damping_n_m_s_per_rad: float = 0.0
-    preload_n: float = 0.0
-    name: str = "linear"
-
-
-@dataclass(frozen=True)
-class Friction:
-    """Coulomb friction with sticking: a pre-slip stiffness [N/m] in series with a slider
-    that slips at slip_force_n [N] (elasto-plastic O-ring friction). Carries no static load."""
-
-    slip_force_n: float
-    preslip_stiffness_n_per_m: float
-    name: str = "friction"
-
-
-@dataclass(frozen=True)
-class Contact:
-    """Unilateral contact (Hunt-Crossley law F = k p + chi p dp/dt, p = penetration).
-
-    kind "seat": closed at equilibrium, carrying preload_n [N]; opens under extension.
-    kind "stop": open at equilibrium, clearance_m [m] of extension beyond the seat's lift-off
-    point (or beyond the equilibrium position if the interface has no seat).
-    restitution: coefficient of restitution at reference_velocity_m_s (chi = 1.5 (1 - e) k / v).
-    """
-
-    kind: str
-    stiffness_n_per_m: float
-    restitution: float = 0.5
-    reference_velocity_m_s: float = 0.1
-    preload_n: float = 0.0
-    clearance_m: float = 0.0
-    name: str = "contact"
-
-
-@dataclass(frozen=True)
-class GasFilmElement:
-    """Maxwell-Zener gas film between two faces, coefficients from a film law at the gap,
-    with Greenwood-Tripp asperity contact when the gap closes to the roughness scale.
-
-    closing_force_n: static load the film carries [N]; the equilibrium gap follows from it.
-    roughness_rms_m: combined rms roughness of the two faces [m].
-    contact_coefficient_pa: K'E' of the Greenwood-Tripp law [Pa].
-    """
-
-    film: FilmLaw
-    closing_force_n: float
-    r_outer_m: float
-    r_inner_m: float
-    roughness_rms_m: float
-    contact_coefficient_pa: float
-    name: str = "film"
-
-
-@dataclass(frozen=True)
-class LiquidFilmElement:
-    """Kelvin-Voigt liquid film: F = preload (h_ref/h)^n_k + d_ref (h_ref/h)^n_d (-dh/dt),
-    h = reference_gap_m - compression [m]."""
-
-    reference_gap_m: float
-    preload_n: float
-    stiffness_exponent: float
-    damping_n_s_per_m: float
-    damping_exponent: float = 3.0
-    min_gap_m: float = 1e-8
-    name: str = "liquid_film"
-
-
-Element = Linear | Friction | Contact | GasFilmElement | LiquidFilmElement
-
-
-@dataclass(frozen=True)
-class Interface:
-    """Elements acting in parallel between two neighbouring bodies of the chain."""
-
-    name: str
-    elements: tuple[Element, ...]
-
-
-@dataclass(frozen=True)
-class ChainModel:
-    """A seal as a chain: rings (rotor side first) and the N+1 interfaces joining
-    rotor face, rings and housing."""
-
-    name: str
-    rings: tuple[Ring, ...]
-    interfaces: tuple[Interface, ...]
-    description: str = ""
-
-    def __post_init__(self) -> None:
-        if len(self.interfaces) != len(self.rings) + 1:
-            raise ValueError(
-                f"{self.name}: a chain of {len(self.rings)} rings needs "
-                f"{len(self.rings) + 1} interfaces, got {len(self.interfaces)}"
-            )
-        for r in self.rings:
-            if not (r.mass_kg > 0 and np.isfinite(r.mass_kg)):
-                raise ValueError(f"{self.name}: ring {r.name}: mass must be > 0 kg")
-            if not (r.tilt_inertia_kg_m2 > 0 and np.isfinite(r.tilt_inertia_kg_m2)):
-                raise ValueError(f"{self.name}: ring {r.name}: tilt inertia must be > 0")
-
-
-@dataclass
-class FilmTable:
-    """Cubic Hermite tables in x = ln h of ln F_s, ln (K_inf - K_s), ln tau (the engine
-    interpolates the quantities themselves: see engine_film_rows)."""
-
-    x0: float
-    dx: float
-    y: np.ndarray  # (3, n)
-    dy: np.ndarray  # (3, n)
-    notes: list[str] = field(default_factory=list)
+__all__ = [
+    "ChainError", "ChainModel", "CompiledChain", "Contact", "Element", "FilmLaw", "FilmTable",
+    "Friction", "GasFilmElement", "Interface", "Linear", "LiquidFilmElement", "Ring",
+    "build_film_table", "compile_chain", "engine_film_rows",
+]
 
 
 def build_film_table(
     film: FilmLaw, h_min_m: float = 0.02e-6, h_max_m: float = 60e-6, n: int = 241
 ) -> FilmTable:
     """Tabulate a film law on a uniform grid in ln h for the compiled engine (on the film's
-    own tabulated range where it has one; the engine extrapolates linearly in ln-ln)."""
+    own tabulated range where it has one; the engine extrapolates linearly in ln-ln).
+
+    Gaps in m. Rows ``ENGINE_TABLE_NAMES``: ln F_s [ln N], ln (K_inf - K_s) [ln N/m] and
+    ln tau [ln s], after the passivity floor (``_passive``; ``notes`` says where it acts),
+    with their d/d ln h; the engine reads them as ``y``/``dy`` (see ``engine_film_rows``)."""
     tab = getattr(film, "table", None)
     if callable(tab):
         t = tab()
@@ -208,7 +89,11 @@ def build_film_table(
             f"{h[clamped].max() * 1e6:.2f} um (narrow groove theory gives K_inf < 1.05 K_s or "
             "C0 < 0 there: the grooves pump energy in); the engine uses K_inf >= 1.05 K_s and "
             "C0 >= 1e-6 s x K_s there")
-    return FilmTable(float(x[0]), float(x[1] - x[0]), y, dy, notes)
+    return FilmTable(
+        x0=float(x[0]), dx=float(x[1] - x[0]), n=int(x.shape[0]), h_min_m=float(h[0]),
+        h_max_m=float(h[-1]), force_inf_n=0.0, values=y, slopes=dy,
+        kinds=np.full(3, KIND_LOG, dtype=np.int64), powers=np.zeros(3),
+        names=ENGINE_TABLE_NAMES, notes=tuple(notes))
 
 
 #: The engine's film tables are this many times finer than the film tables they come from.
@@ -216,23 +101,6 @@ ENGINE_TABLE_REFINE = 4
 #: A film quantity is interpolated by the engine directly (not as its logarithm) where that
 #: stays within this relative difference of the logarithmic table everywhere on the grid.
 ENGINE_TABLE_RTOL = 1e-7
-
-
-def _hermite_in(x0: float, dx: float, v: np.ndarray, dv: np.ndarray, x: np.ndarray
-                ) -> tuple[np.ndarray, np.ndarray]:
-    """Cubic Hermite value and d/dx of the rows v (dv: d/dx at the nodes) at x within the
-    grid (the engine's form: engine._film3)."""
-    n = v.shape[-1]
-    u = (x - x0) / dx
-    i = np.clip(np.floor(u).astype(np.int64), 0, n - 2)
-    t = np.clip(u - i, 0.0, 1.0)
-    t2 = t * t
-    t3 = t2 * t
-    a, b, ma, mb = v[..., i], v[..., i + 1], dv[..., i], dv[..., i + 1]
-    val = a + (3 * t2 - 2 * t3) * (b - a) + (t3 - 2 * t2 + t) * dx * ma + (t3 - t2) * dx * mb
-    der = ((6 * t - 6 * t2) * (b - a) / dx + (3 * t2 - 4 * t + 1) * ma
-           + (3 * t2 - 2 * t) * mb)
-    return val, der
 
 
 def engine_film_rows(tb: FilmTable) -> tuple[float, float, np.ndarray, np.ndarray, int]:
@@ -356,153 +224,65 @@ class CompiledChain:
 
 
 def compile_chain(model: ChainModel, gap_tol_m: float = 1e-10) -> CompiledChain:
-    """Flatten a ChainModel into engine arrays, computing static forces, offsets and the
-    equilibrium gap. Raises ValueError for inconsistent configurations."""
+    """Flatten a ChainModel into engine arrays: each element fills its own row
+    (Element.engine_row), then the static forces give the external loads and the face
+    element its equilibrium gap. Raises ChainError (a ValueError) for inconsistent
+    configurations."""
     nr = len(model.rings)
     mass = np.array([r.mass_kg for r in model.rings], float)
     inertia = np.array([r.tilt_inertia_kg_m2 for r in model.rings], float)
-    etype: list[int] = []
-    eiface: list[int] = []
-    epar: list[np.ndarray] = []
-    eq0: list[int] = []
-    etab: list[int] = []
-    names: list[str] = []
     tables: list[FilmTable] = []
-    n_state = 2 + 4 * nr
-    static = np.zeros(nr + 1)
-    gap_elem = -1
-    gap_kind = 0
-    seat_elem = -1
-    eq_gap = 0.0
-    closing = 0.0
-    film_ro = 0.0
-    film_ks: dict[int, float] = {}
+
+    def add_table(film: FilmLaw) -> int:
+        tables.append(build_film_table(film))
+        return len(tables) - 1
+
+    rows: list[EngineRow] = []
+    eiface: list[int] = []
+    names: list[str] = []
     for k, iface in enumerate(model.interfaces):
-        seat_offset = 0.0
+        ctx = InterfaceContext(k, nr, iface.seat_offset_m(), iface.name, add_table)
         for el in iface.elements:
-            if isinstance(el, Contact) and el.kind == "seat":
-                seat_offset = el.preload_n / el.stiffness_n_per_m
-        for el in iface.elements:
-            p = np.zeros(E.NPAR)
-            q = -1
-            tab = -1
-            e_index = len(etype)
-            if isinstance(el, Linear):
-                t = E.LINEAR
-                p[E.P_K] = el.stiffness_n_per_m
-                p[E.P_D] = el.damping_n_s_per_m
-                p[E.P_KA] = el.tilt_stiffness_n_m_per_rad
-                p[E.P_DA] = el.tilt_damping_n_m_s_per_rad
-                p[E.P_S] = el.preload_n
-            elif isinstance(el, Friction):
-                t = E.FRICTION
-                if el.slip_force_n < 0 or el.preslip_stiffness_n_per_m <= 0:
-                    raise ValueError(f"{iface.name}/{el.name}: friction needs R >= 0, k_b > 0")
-                p[E.P_KB] = el.preslip_stiffness_n_per_m
-                p[E.P_R] = el.slip_force_n
-                q = n_state
-                n_state += 1
-            elif isinstance(el, Contact):
-                t = E.CONTACT
-                if el.stiffness_n_per_m <= 0 or not (0.0 <= el.restitution <= 1.0):
-                    raise ValueError(f"{iface.name}/{el.name}: contact needs k > 0, 0<=e<=1")
-                p[E.P_KC] = el.stiffness_n_per_m
-                p[E.P_CHI] = (
-                    1.5 * (1 - el.restitution) * el.stiffness_n_per_m / el.reference_velocity_m_s
-                )
-                if el.kind == "seat":
-                    if el.preload_n <= 0:
-                        raise ValueError(f"{iface.name}/{el.name}: a seat needs a preload > 0")
-                    p[E.P_SIDE] = 1.0
-                    p[E.P_OFF] = seat_offset
-                    p[E.P_S] = el.preload_n
-                    if seat_elem < 0 and k == 0 and nr >= 1:
-                        seat_elem = e_index
-                elif el.kind == "stop":
-                    p[E.P_SIDE] = -1.0
-                    p[E.P_OFF] = -(seat_offset + el.clearance_m)
-                else:
-                    raise ValueError(f"{iface.name}/{el.name}: contact kind must be seat|stop")
-            elif isinstance(el, GasFilmElement):
-                t = E.GAS_FILM
-                h0 = float(el.film.equilibrium_gap_m(el.closing_force_n))
-                tbl = build_film_table(el.film)
-                tab = len(tables)
-                tables.append(tbl)
-                p[E.P_H0] = h0
-                p[E.P_RO] = el.r_outer_m
-                p[E.P_RI] = el.r_inner_m
-                p[E.P_SIG] = el.roughness_rms_m
-                p[E.P_KE] = el.contact_coefficient_pa
-                h0a = np.array([h0])
-                ks = float(el.film.stiffness_n_per_m(h0a)[0])
-                kinf = float(el.film.k_inf_n_per_m(h0a)[0])
-                kas = float(el.film.tilt_stiffness_n_m_per_rad(h0a)[0])
-                cas = float(el.film.tilt_damping_n_m_s_per_rad(h0a)[0])
-                tilt_kinf = getattr(el.film, "tilt_k_inf_n_m_per_rad", None)
-                if tilt_kinf is not None:  # the film model's own locked-gas tilt stiffness
-                    dka = float(tilt_kinf(h0a)[0]) - kas
-                else:  # same ratio as axially
-                    dka = kas * (kinf - ks) / ks
-                dka = max(dka, 0.05 * kas)
-                cas = max(cas, 1e-6 * kas)
-                p[E.P_KAS] = kas
-                p[E.P_DKA] = dka
-                p[E.P_TAUA] = cas / dka
-                p[E.P_HFLOOR] = 0.02e-6
-                # the static force is the film force at h0 (closing force)
-                p[E.P_S] = el.closing_force_n
-                q = n_state
-                n_state += 2
-                film_ks[e_index] = ks
-                if gap_elem < 0:
-                    gap_elem = e_index
-                    gap_kind = 0
-                    eq_gap = h0
-                    closing = el.closing_force_n
-                    film_ro = el.r_outer_m
-            elif isinstance(el, LiquidFilmElement):
-                t = E.LIQUID_FILM
-                p[E.P_LHREF] = el.reference_gap_m
-                p[E.P_LNK] = el.stiffness_exponent
-                p[E.P_LDREF] = el.damping_n_s_per_m
-                p[E.P_LND] = el.damping_exponent
-                p[E.P_LHMIN] = el.min_gap_m
-                p[E.P_S] = el.preload_n
-            else:  # pragma: no cover - type guard
-                raise TypeError(f"unknown element {el!r}")
-            static[k] += p[E.P_S]
-            etype.append(t)
+            rows.append(el.engine_row(ctx))
             eiface.append(k)
-            epar.append(p)
-            eq0.append(q)
-            etab.append(tab)
             names.append(f"{iface.name}/{el.name}")
-    if gap_elem < 0:
-        # contact seal: the face is the first seat that joins the rotor face to ring 1
-        for e, (t, k) in enumerate(zip(etype, eiface, strict=True)):
-            if t == E.CONTACT and k == 0 and epar[e][E.P_SIDE] > 0:
-                gap_elem = e
-                gap_kind = 1
-                closing = float(static[0])
-                break
-        seat_elem = -1
-    if gap_elem < 0:
-        raise ValueError(f"{model.name}: the chain has neither a gas film nor a face contact")
+    # internal states after the ring states, in element order
+    n_state = 2 + 4 * nr
+    eq0: list[int] = []
+    static = np.zeros(nr + 1)
+    for row, k in zip(rows, eiface, strict=True):
+        eq0.append(n_state if row.n_states else -1)
+        n_state += row.n_states
+        static[k] += row.par[E.P_S]
+    # the face: the first gas film; a contact seal's is its first seat at the rotor face
+    faces = [e for e, r in enumerate(rows) if r.face]
+    seats = [e for e, r in enumerate(rows) if r.seat]
+    eq_gap = closing = film_ro = 0.0
+    if faces:
+        gap_elem, gap_kind = faces[0], 0
+        eq_gap = rows[gap_elem].equilibrium_gap_m
+        closing = float(rows[gap_elem].par[E.P_S])
+        film_ro = float(rows[gap_elem].par[E.P_RO])
+        seat_elem = seats[0] if seats and nr >= 1 else -1
+    elif seats:
+        gap_elem, gap_kind, seat_elem = seats[0], 1, -1
+        closing = float(static[0])
+    else:
+        raise ChainError(f"{model.name}: the chain has neither a gas film nor a face contact")
     # external forces keep the static state in equilibrium: P_i = S_i - S_{i-1}
     p_force = np.array([static[i + 1] - static[i] for i in range(nr)], float)
     p_moment = np.zeros(nr)
     nt = max(len(tables), 1)
     # the engine's form (engine_film_rows): tab_n[i] nodes, then column tab_n[i] of row 0
     # holds the mask of the rows that are logarithms
-    rows = [engine_film_rows(tb) for tb in tables]
-    nx = max((r[2].shape[1] + 1 for r in rows), default=3)
+    film_rows = [engine_film_rows(tb) for tb in tables]
+    nx = max((r[2].shape[1] + 1 for r in film_rows), default=3)
     tab_y = np.zeros((nt, 3, nx))
     tab_dy = np.zeros((nt, 3, nx))
     tab_x0 = np.zeros(nt)
     tab_dx = np.ones(nt)
     tab_n = np.full(nt, 2, dtype=np.int64)
-    for i, (x0, dxf, vals, slopes, mask) in enumerate(rows):
+    for i, (x0, dxf, vals, slopes, mask) in enumerate(film_rows):
         m = vals.shape[1]
         tab_y[i, :, :m] = vals
         tab_dy[i, :, :m] = slopes
@@ -518,11 +298,11 @@ def compile_chain(model: ChainModel, gap_tol_m: float = 1e-10) -> CompiledChain:
         inertia=inertia,
         p_force=p_force,
         p_moment=p_moment,
-        etype=np.array(etype, dtype=np.int64),
+        etype=np.array([r.etype for r in rows], dtype=np.int64),
         eiface=np.array(eiface, dtype=np.int64),
-        epar=np.array(epar, float).reshape(len(epar), E.NPAR),
+        epar=np.array([r.par for r in rows], float).reshape(len(rows), E.NPAR),
         eq0=np.array(eq0, dtype=np.int64),
-        etab=np.array(etab, dtype=np.int64),
+        etab=np.array([r.table for r in rows], dtype=np.int64),
         tab_y=tab_y,
         tab_dy=tab_dy,
         tab_x0=tab_x0,
@@ -539,6 +319,6 @@ def compile_chain(model: ChainModel, gap_tol_m: float = 1e-10) -> CompiledChain:
         film_r_outer_m=film_ro,
         gap_tol_m=gap_tol_m,
     )
-    cc._film_ks = film_ks
+    cc._film_ks = {e: r.film_ks_n_per_m for e, r in enumerate(rows) if r.face}
     cc.notes = [n for t in tables for n in t.notes]
     return cc

@@ -66,6 +66,10 @@ from scipy.linalg import expm
 
 from . import engine as E
 from .chain import CompiledChain
+from .layout import pack_path, pack_paths
+
+__all__ = ["LinearPath", "active_states", "build_linear_path", "build_linear_paths",
+           "disabled_path", "pack_paths"]
 
 SLOPE_EPS = 1e-3  # rotor face rate step for the (exact, linear) rate derivative [m/s, rad/s]
 HORIZON_DOUBLINGS = 12  # 2^12 samples summed for the steady-state residual-to-error gain
@@ -97,7 +101,7 @@ def active_states(cc: CompiledChain, use_tilt: bool) -> tuple[np.ndarray, np.nda
 
 @dataclass
 class LinearPath:
-    """Arrays of the linear fast path for the compiled loop (see ``pack``).
+    """Arrays of the linear fast path for the compiled loop (packed by layout.pack_path).
 
     a, b0, b1, f_ref: the linearisation of the nonlinear elements alone (rows nl_rows), for
     the residual; phi, g0, g1, gam: the exact discretisation of the whole linearised chain;
@@ -142,26 +146,9 @@ class LinearPath:
     on: bool = True
 
     def pack(self) -> tuple[np.ndarray, np.ndarray, tuple]:
-        """(float buffer, int buffer, sizes) in the order engine.advance_samples cuts them."""
-        na = int(self.act.size)
-        # the residual's model: the chain with only its nonlinear elements, compacted
-        nle = np.nonzero(self.et_nl >= 0)[0]
-        cc = self.cc
-        lf = np.concatenate([self.phi.ravel(), self.g0.ravel(), self.g1.ravel(),
-                             self.a.ravel(), self.b0.ravel(), self.b1.ravel(),
-                             self.gam_a.ravel(), self.gam_b.ravel(), self.phi_k.ravel(),
-                             self.w_k.ravel(), self.trust, self.y_ref, self.u_ref, self.f_ref,
-                             self.c_out.ravel(), self.budget, self.w_dc.ravel(), self.g_ref,
-                             cc.epar[nle].ravel(), self.cst])
-        li = np.concatenate([self.act, self.modes_ref, self.nl_rows, cc.etype[nle],
-                             cc.eiface[nle], cc.eq0[nle], cc.etab[nle],
-                             self.modes_ref[nle]]).astype(np.int64)
-        # the error estimate needs the tilt states only where residual rows fall there
-        e_tilt = bool(np.any(self.nl_rows >= self.n_axial)) or not self.decoupled
-        dims = (bool(self.on), na, int(self.n_axial), bool(self.decoupled),
-                int(self.nl_rows.size), int(self.c_out.shape[0]), int(self.y_ref.size),
-                int(nle.size), e_tilt, int(self.check_every))
-        return lf, li, dims
+        """(float buffer, int buffer, sizes) as engine.advance_samples cuts them (the order:
+        layout.PATH_FLOAT, layout.PATH_INT; see layout.pack_path)."""
+        return pack_path(self)
 
 
 def _rhs(cc: CompiledChain, y: np.ndarray, modes: np.ndarray, sz: float, sa: float,
@@ -500,26 +487,6 @@ def build_linear_paths(cc: CompiledChain, y_ref: np.ndarray, modes_ref: np.ndarr
         if lp.on:
             paths.append(lp)
     return paths
-
-
-def pack_paths(paths: list[LinearPath]) -> tuple[np.ndarray, np.ndarray, tuple, np.ndarray]:
-    """Several paths for the compiled loop: their float and int buffers one after the other,
-    the sizes (the same for all: only paths with the first one's sizes are kept), and a
-    table with a row per path: its float offset, its int offset, its modes."""
-    packed = [(p, p.pack()) for p in paths]
-    dims = packed[0][1][2]
-    kept = [p for p, pt in packed if pt[2] == dims]
-    parts = [pt for _, pt in packed if pt[2] == dims]
-    ne = len(paths[0].modes_ref)
-    table = np.zeros((len(parts), 2 + ne), dtype=np.int64)
-    of = oi = 0
-    for r, (pt, p) in enumerate(zip(parts, kept, strict=True)):
-        table[r, 0], table[r, 1] = of, oi
-        table[r, 2:] = p.modes_ref
-        of += pt[0].size
-        oi += pt[1].size
-    return (np.concatenate([pt[0] for pt in parts]), np.concatenate([pt[1] for pt in parts]),
-            dims, table)
 
 
 def disabled_path(cc: CompiledChain, use_tilt: bool) -> LinearPath:

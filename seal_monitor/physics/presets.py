@@ -20,7 +20,6 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import yaml
 
 from .chain import (
@@ -32,19 +31,10 @@ from .chain import (
     Linear,
     Ring,
 )
+from .errors import PresetError
 
 PRESET_DIR = Path(__file__).resolve().parent.parent / "presets"
 MODEL_TYPES = ("contact_single", "gas_single", "two_mass", "three_mass")
-
-
-class PresetError(ValueError):
-    """A seal file or preset is invalid; ``key`` names the offending entry."""
-
-    def __init__(self, key: str, message: str, source: str = "") -> None:
-        self.key = key
-        self.source = source
-        where = f"{source}: " if source else ""
-        super().__init__(f"{where}{key}: {message}")
 
 
 # Physical ranges (SI) used to catch unit slips (um given where m is expected, ...).
@@ -260,7 +250,7 @@ def _gas_face(spec: SealSpec) -> GasFilmElement:
 def _oring(spec: SealSpec, key: str, rg: float, preload: float) -> tuple:
     k = spec.req(f"{key}.stiffness_n_per_m")
     d = spec.req(f"{key}.damping_n_s_per_m")
-    els: list = [Linear(k, d, k * rg**2, d * rg**2, preload, name="o_ring")]
+    els: list = [Linear.from_geometry(k, d, rg, preload, name="o_ring")]
     fr = spec.opt(f"{key}.friction_n", 0.0)
     if fr > 0:
         els.append(Friction(fr, spec.req(f"{key}.preslip_stiffness_n_per_m"), name="friction"))
@@ -283,7 +273,7 @@ def build_model(spec: SealSpec) -> ChainModel:
     ksp = spec.req("springs.stiffness_n_per_m")
     fsp = spec.opt("springs.force_n", 0.0)
     dsp = spec.opt("springs.damping_n_s_per_m", 0.0)
-    springs = Linear(ksp, dsp, ksp * rg**2, dsp * rg**2, fsp, name="springs")
+    springs = Linear.from_geometry(ksp, dsp, rg, fsp, name="springs")
     if mt == "contact_single":
         fcl = spec.req("closing_force_n")
         face = Contact("seat", spec.req("face_contact.stiffness_n_per_m"),
@@ -324,7 +314,7 @@ def build_model(spec: SealSpec) -> ChainModel:
         raise PresetError("rotor_ring.hold_force_n", "must be below the closing force",
                           spec.source)
     mount: list = [
-        Linear(k0, d0, k0 * rg**2, d0 * rg**2, 0.0, name="mount"),
+        Linear.from_geometry(k0, d0, rg, 0.0, name="mount"),
         Contact("seat", spec.req("rotor_ring.seat_stiffness_n_per_m"),
                 spec.opt("rotor_ring.restitution", 0.5), preload_n=hold, name="seat"),
         Contact("stop", spec.req("rotor_ring.stop_stiffness_n_per_m"),
@@ -353,7 +343,3 @@ def describe(spec: SealSpec) -> str:
     model = build_model(spec)
     masses = ", ".join(f"{r.name} {r.mass_kg:g} kg" for r in model.rings)
     return f"{spec.name} ({spec.model_type}): {masses}"
-
-
-def as_array(x: Any) -> np.ndarray:  # small helper for callers
-    return np.asarray(x, dtype=float)
