@@ -2,7 +2,7 @@
 
 K twins in one process (one thread), each fed its own 20 ms blocks at 20 kHz round-robin, as a
 node serving several seals would: capacity = K x measurement time / CPU time (the number of
-such seals one core could keep up with). Twice: the bare twin (physics/twin.py), and the
+such seals one core could keep up with). Twice: the bare twin (twin/stream.py), and the
 whole offline pipeline per seal (monitor.SealMonitor: input checks, channel alignment, the
 twin, alarms), both with the angle in use and axial-only.
 

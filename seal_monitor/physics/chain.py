@@ -157,7 +157,7 @@ def _passive(ks: np.ndarray, kinf: np.ndarray, c0: np.ndarray
 
 @dataclass
 class CompiledChain:
-    """Flat arrays of a ChainModel for the compiled engine (see engine.py)."""
+    """Flat arrays of a ChainModel for the compiled engine (see the engine package)."""
 
     model: ChainModel
     n_rings: int

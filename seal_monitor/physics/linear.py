@@ -21,7 +21,7 @@ O-ring that slips twice a vibration cycle runs on the fast path between its swit
 only the samples where it switches (sticks at a velocity reversal, breaks loose where |f|
 reaches R) are integrated nonlinearly, with event location.
 
-Validity is checked every sample, in the compiled loop (``engine._lin_sample``):
+Validity is checked every sample, in the compiled loop (``engine.fastpath._lin_sample``):
 
 - the contact and friction elements must stay in the path's modes, with their switching
   functions at least a quarter of their equilibrium value plus their rate times a sample
@@ -388,7 +388,7 @@ def build_linear_path(cc: CompiledChain, y_ref: np.ndarray, modes_ref: np.ndarra
         if t == E.FRICTION:
             # stuck: the margin (a quarter of g_ref) on R - |f| is twice the largest slider
             # force error the budget allows (rings within 4 budgets, the stuck slider exact);
-            # slipping: g_ref is not used (engine._lin_margins_ok)
+            # slipping: g_ref is not used (engine.fastpath._lin_margins_ok)
             kb = float(cc.epar[e, E.P_KB])
             g_ref[e] = min(float(cc.epar[e, E.P_R]), 4.0 * 2.0 * kb * 4.0 * budget_m)
         elif t == E.GAS_FILM:
@@ -472,7 +472,7 @@ def build_linear_paths(cc: CompiledChain, y_ref: np.ndarray, modes_ref: np.ndarr
     A slipping friction element is exactly linear too (a constant force +-R, its slider
     following the ring), so between two mode switches of an O-ring's friction the chain
     needs no nonlinear integration: the compiled loop picks the path of the current modes
-    (``engine._find_path``). Arguments as ``build_linear_path``; paths that do not
+    (``engine.fastpath._find_path``). Arguments as ``build_linear_path``; paths that do not
     discretise are left out."""
     paths = [build_linear_path(cc, y_ref, modes_ref, use_tilt, dt_s, budget_m, check_every)]
     fric = [e for e, t in enumerate(cc.etype) if t == E.FRICTION]

@@ -143,7 +143,7 @@ def reference_run(cc: CompiledChain, sample_rate_hz: float, z0_m: np.ndarray,
                             return bool(g[e] * direction > 0.0)
 
                         t, y = _past_event(sol, t, dt, crossed)
-                        E._switch_mode(e, y, sz, modes, nr, cc.etype, cc.eiface, cc.epar,
+                        E.switch_mode(e, y, sz, modes, nr, cc.etype, cc.eiface, cc.epar,
                                        cc.eq0)
                         break
         y[0] = z[k]

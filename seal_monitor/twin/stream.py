@@ -16,8 +16,8 @@ import numpy as np
 from ..physics import engine as E
 from ..physics.chain import ChainModel, CompiledChain, compile_chain
 from ..physics.equilibrium import static_equilibrium
-from ..physics.layout import pack_model, pack_tableau, workspace
-from ..physics.linear import active_states, build_linear_paths, disabled_path, pack_paths
+from ..physics.layout import pack_model, pack_paths, pack_tableau, workspace
+from ..physics.linear import active_states, build_linear_paths, disabled_path
 
 DEFAULT_METHOD = "rodas4"
 
@@ -75,7 +75,8 @@ class StreamingTwin:
                  gap_tol_m: float = 1e-10, rtol: float = 1e-6,
                  linear_fast_path: bool = True, fast_path_tol_m: float | None = None,
                  fast_path_check_s: float = 2e-4,
-                 method: str = DEFAULT_METHOD, ctl=None) -> None:
+                 method: str = DEFAULT_METHOD,
+                 ctl: np.ndarray | list[float] | None = None) -> None:
         self.cc = model if isinstance(model, CompiledChain) else compile_chain(model)
         self.use_angle = use_angle
         self.gap_tol_m = gap_tol_m
@@ -117,6 +118,7 @@ class StreamingTwin:
 
     @property
     def initialised(self) -> bool:
+        """True once the first sample has set the state (static equilibrium there)."""
         return self.y is not None
 
     def _init_state(self, z0_m: float, a0_rad: float) -> None:
