@@ -144,7 +144,7 @@ def run_twin(cc, z: np.ndarray, a: np.ndarray | None, *, use_angle: bool, block:
     if twin_cls is None:
         from seal_monitor.twin.stream import StreamingTwin
     else:
-        StreamingTwin = twin_cls.StreamingTwin  # noqa: N806
+        StreamingTwin = twin_cls.StreamingTwin
 
     best: Run | None = None
     for _ in range(repeat):

@@ -49,23 +49,11 @@ def _tableau_starts(tf, ns):
 @njit
 def _workspace_starts(wf, wi, n, ne, ns):
     wsv, lws, asp2 = carve_workspace(wf, wi, n, ne, ns)
-    out = np.empty(29)
-    for i in range(3):
-        out[i] = wsv[i].ravel()[0]
-    out[3] = wsv[3].ravel()[0]
-    out[4] = wsv[4].ravel()[0]
-    out[5] = wsv[5].ravel()[0]
-    for i in range(7, 18):
-        out[i - 1] = wsv[i].ravel()[0]
-    out[17] = asp2[0]
-    for i in range(5, 11):  # ysave .. e_new
-        out[13 + i] = lws[i].ravel()[0]
-    out[24] = lws[0][0]  # fcn2
-    out[25] = lws[1].ravel()[0]  # jac2
-    out[26] = lws[2][0]
-    out[27] = lws[3][0]
-    out[28] = lws[4][0]
-    return out
+    return (wsv[0][0], wsv[1][0], wsv[2][0], wsv[3].ravel()[0], wsv[4].ravel()[0],
+            wsv[5].ravel()[0], wsv[7][0], wsv[8][0], wsv[9][0], wsv[10][0], wsv[11][0],
+            wsv[12][0], wsv[13][0], wsv[14][0], wsv[15][0], wsv[16][0], wsv[17][0], asp2[0],
+            lws[5][0], lws[6][0], lws[7][0], lws[8][0], lws[9][0], lws[10][0], lws[0][0],
+            lws[1].ravel()[0], lws[2][0], lws[3][0], lws[4][0])
 
 
 @njit
