@@ -7,8 +7,7 @@ and its compiled form), ``layout`` (the order of every flat buffer the engine cu
 exact linear fast path), ``freq``, ``reference`` (SciPy reference solutions), ``presets``,
 ``film/``, ``gas``, ``errors`` (ModelError and its subclasses).
 
-The submodules are not imported here: ``import seal_monitor.physics.presets`` must not load
-numba or the film solver.
+The submodules are not imported here (each caller imports the ones it uses).
 """
 
 __all__ = ["chain", "elements", "engine", "equilibrium", "errors", "film", "freq", "gas",
