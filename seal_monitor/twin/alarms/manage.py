@@ -29,13 +29,27 @@ from .setpoints import (
     EventType,
     check_setpoints,
     default_setpoints,
+    make_alarm_id,
     pair_problem,
 )
 from .store import AlarmStore
 
-__all__ = ["AlarmManager"]
+__all__ = ["AlarmManager", "MAX_ECHO_CHARS", "clip_text"]
 
 _NAN = math.nan
+#: The longest piece of a request echoed back in an answer or a log line [characters].
+MAX_ECHO_CHARS = 80
+
+
+def clip_text(value: Any, limit: int = MAX_ECHO_CHARS) -> str:
+    """``repr(value)`` cut to about ``limit`` characters, saying how long it was: what a
+    request carried, safe to echo into an answer or a log (a 10 MB alarm id is not)."""
+    if isinstance(value, str) and len(value) > limit:
+        return f"{value[:limit]!r}... ({len(value)} characters)"
+    text = repr(value)
+    if len(text) > limit:
+        return f"{text[:limit]}... ({len(text)} characters)"
+    return text
 
 _MGMT_FIELDS = frozenset(
     {"setpoint", "deadband", "on_delay_s", "off_delay_s", "latching", "enabled", "shelvable",
@@ -272,7 +286,7 @@ class AlarmManager(AnalogEvaluator, StateEvaluator, AlarmStore, Annunciator):
                 hint = ""
                 if isinstance(alarm_id, str) and alarm_id.count(".") == 2:
                     hint = " (configure the setpoint id KIND.LEVEL: it applies to all channels)"
-                return ManagementResult(False, f"unknown setpoint {alarm_id!r}{hint}")
+                return ManagementResult(False, f"unknown setpoint {clip_text(alarm_id)}{hint}")
             bad = set(changes) - _MGMT_FIELDS
             if bad:
                 return ManagementResult(
@@ -324,12 +338,46 @@ class AlarmManager(AnalogEvaluator, StateEvaluator, AlarmStore, Annunciator):
                                     tuple(events))
 
 
+    def raise_notice(self, kind: int, level: int, channel: str, t_s: float, text: str
+                     ) -> list[AlarmEvent]:
+        """Annunciate a one-off event of a state alarm (e.g. MODEL_FAULT.ALERT.state_file:
+        the saved alarm state was lost): raised and returned at ``t_s`` [s] at once, so it
+        stands, unacknowledged, until an operator acknowledges it. The manager's time base
+        (:attr:`now_s`) is not moved: ``t_s`` may be on another clock than the samples."""
+        k = AlarmKind(kind)
+        if k not in STATE_KINDS:
+            raise ValueError(f"{k.name} is an analog alarm")
+        if not isinstance(channel, str) or (channel and not _CHANNEL_RE.match(channel)):
+            raise ValueError(f"bad channel name {channel!r} (letters, digits, _ and -)")
+        t = float(t_s)
+        if not math.isfinite(t):
+            raise ValueError(f"t_s must be finite, got {t_s!r}")
+        with self._lock:
+            self._gen += 1
+            sp = self._setpoints.get(make_alarm_id(k, level))
+            if sp is None:
+                raise ValueError(f"no setpoint configured for {make_alarm_id(k, level)}")
+            aid = make_alarm_id(k, level, channel)
+            a = self._alarms.get(aid)
+            if a is None:
+                a = _Alarm(sp, channel)
+                self._add(a)
+            init = self._fo_set()
+            protos: list[_Proto] = []
+            a.cond_text = text
+            a.since = None
+            self._raise(a, t, 1.0, protos)
+            self._clear(a, t, 0.0, protos)
+            a.cond = False
+            a.restart_timers()
+            return self._finish(protos, init)
+
     # ---------------------------------------------------------------- operator requests
 
     @staticmethod
     def _time_problem(t_s: Any) -> str | None:
         if isinstance(t_s, bool) or not isinstance(t_s, (int, float, np.integer, np.floating)):
-            return f"time must be a number, got {t_s!r}"
+            return f"time must be a number, got {clip_text(t_s)}"
         if not math.isfinite(float(t_s)):
             return f"time must be finite, got {t_s!r}"
         return None
@@ -344,7 +392,7 @@ class AlarmManager(AnalogEvaluator, StateEvaluator, AlarmStore, Annunciator):
         if err:
             return err, None, op
         if not isinstance(alarm_id, str):
-            return f"alarm id must be a string, got {alarm_id!r}", None, op
+            return f"alarm id must be a string, got {clip_text(alarm_id)}", None, op
         aid = alarm_id.strip()
         if aid.lower() == "all":
             if not allow_all:
@@ -353,7 +401,7 @@ class AlarmManager(AnalogEvaluator, StateEvaluator, AlarmStore, Annunciator):
         a = self._alarms.get(aid)
         if a is None:
             known = ", ".join(self._alarms)
-            return f"unknown alarm id {aid!r} (known: {known})", None, op
+            return f"unknown alarm id {clip_text(aid)} (known: {known})", None, op
         return None, [a], op
 
     def acknowledge(self, alarm_id: str, t_s: float, operator: str = "") -> ManagementResult:
@@ -436,7 +484,8 @@ class AlarmManager(AnalogEvaluator, StateEvaluator, AlarmStore, Annunciator):
                 return ManagementResult(False, err)
             if isinstance(duration_s, bool) or not isinstance(
                     duration_s, (int, float, np.integer, np.floating)):
-                return ManagementResult(False, f"duration must be a number, got {duration_s!r}")
+                return ManagementResult(
+                    False, f"duration must be a number, got {clip_text(duration_s)}")
             d = float(duration_s)
             if not (math.isfinite(d) and 0.0 <= d <= MAX_SHELVE_S):
                 return ManagementResult(
