@@ -31,7 +31,8 @@ setup(
     name=PACKAGE,
     version=_version(),
     description="Digital twin of a turbomachinery mechanical seal as a ROS 2 node",
-    license="Proprietary",
+    license="Apache-2.0",
+    license_files=["LICENSE"],
     python_requires=">=3.11",
     packages=find_packages(include=[PACKAGE, f"{PACKAGE}.*"]),
     package_data={
@@ -41,6 +42,10 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
+        # ROS parameter files and the launch file, where get_package_share_directory looks
+        (f"share/{PACKAGE}/params", sorted(str(p.relative_to(HERE))
+                                           for p in (HERE / PACKAGE / "params").glob("*.yaml"))),
+        (f"share/{PACKAGE}/launch", ["launch/seal_monitor.launch.py"]),
     ],
     zip_safe=False,
     entry_points={

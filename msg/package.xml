@@ -9,7 +9,7 @@
     the latched list of standing alarms (AlarmState) and the alarm-management services.
   </description>
   <maintainer email="maintainers@users.noreply.sealmonitor.example">seal_monitor maintainers</maintainer>
-  <license>Proprietary</license>
+  <license>Apache-2.0</license>
 
   <buildtool_depend>ament_cmake</buildtool_depend>
   <buildtool_depend>rosidl_default_generators</buildtool_depend>

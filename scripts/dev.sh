@@ -176,10 +176,12 @@ setup_msgs() {
 setup_package() {
   local key t0
   key=$(printf '%s\n' "rev=$SETUP_REVISION" "root=$ROOT" \
-    "$(hash_files setup.py setup.cfg package.xml resource/seal_monitor)" |
+    "$(hash_files setup.py setup.cfg package.xml resource/seal_monitor \
+      seal_monitor/params/*.yaml launch/seal_monitor.launch.py)" |
     sha256sum | cut -d' ' -f1)
   if stamp_ok package "$key" && [ -x "$VENV/bin/seal-monitor" ] &&
-    [ -x "$VENV/bin/seal_monitor_node" ] && [ -f "$VENV/share/seal_monitor/package.xml" ]; then
+    [ -x "$VENV/bin/seal_monitor_node" ] && [ -f "$VENV/share/seal_monitor/package.xml" ] &&
+    [ -f "$VENV/share/seal_monitor/launch/seal_monitor.launch.py" ]; then
     log "seal_monitor: up to date (editable install; setup.py, setup.cfg, package.xml unchanged)"
     return 0
   fi
@@ -190,6 +192,10 @@ setup_package() {
   install -D -m 644 package.xml "$VENV/share/seal_monitor/package.xml"
   install -D -m 644 resource/seal_monitor \
     "$VENV/share/ament_index/resource_index/packages/seal_monitor"
+  # the parameter files and the launch file, where get_package_share_directory looks
+  install -d "$VENV/share/seal_monitor/params" "$VENV/share/seal_monitor/launch"
+  install -m 644 seal_monitor/params/*.yaml "$VENV/share/seal_monitor/params/"
+  install -m 644 launch/seal_monitor.launch.py "$VENV/share/seal_monitor/launch/"
   # ros2 run looks for executables in <prefix>/lib/<package>/.
   mkdir -p "$VENV/lib/seal_monitor"
   ln -sfn ../../bin/seal_monitor_node "$VENV/lib/seal_monitor/seal_monitor_node"

@@ -31,7 +31,8 @@ COMMANDS: dict[str, str] = {
     "fleet": "analyse many seals over many bags on Dask: fleet table, trend, risk report",
     "replay": "publish a recorded bag's waveforms over DDS, as the probes would",
     "presets": "list and show the shipped seal presets",
-    "validate": "check a preset or parameter file before it is used",
+    "validate": ("run the paper's cases through the twin and regenerate docs/validation.md "
+                 "(check a seal file with presets --check)"),
     "envelope": "compute the operating envelope (safe rotor motion) of a seal",
     "watch": "print predicted gap and alarms from a running node as they arrive",
     "alarm": "acknowledge, shelve or reset alarms of a running node",
