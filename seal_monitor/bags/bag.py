@@ -22,14 +22,22 @@ from typing import Any
 
 import yaml
 
+from ..physics.safe_yaml import (
+    Refusal,
+    UntrustedFileError,
+    load_yaml_tolerant,
+    read_regular_file,
+)
 from .errors import BagCorrupt, BagNotFound, BagUnsupported, LostData
 from .info import BagInfo
 from .qos import parse_recorded_qos
 from .storage import StorageFile, open_storage_file
 from .storage_base import (
+    MAX_METADATA_BYTES,
     SUFFIX_STORAGE,
     Raw,
     StoredTopic,
+    clean_custom_data,
     custom_data_from_file,
     message_compressed,
     sniff,
@@ -140,18 +148,31 @@ class Bag:
             )
 
     def _read_metadata(self, meta: Path) -> Mapping[str, Any]:
+        top = "rosbag2_bagfile_information"
         try:
-            doc = yaml.safe_load(meta.read_text(encoding="utf-8"))
-            info = doc["rosbag2_bagfile_information"]
+            text = read_regular_file(meta, MAX_METADATA_BYTES, what="bag's metadata.yaml")
+            doc, refusals = load_yaml_tolerant(text.decode("utf-8"))
+            info = doc[top]
+        except UntrustedFileError as err:
+            msg = f"{meta}: cannot read the bag's metadata: {err}"
+            raise BagCorrupt(msg, path=self.path) from None
         except (OSError, yaml.YAMLError, KeyError, TypeError) as err:
             msg = f"{meta}: cannot read the bag's metadata ({type(err).__name__}: {err})"
             raise BagCorrupt(msg, path=self.path) from err
         if not isinstance(info, Mapping):
             msg = f"{meta}: invalid bag metadata"
             raise BagCorrupt(msg, path=self.path)
+        outside = [r for r in refusals if r.path[:2] != (top, "custom_data")]
+        if outside:
+            msg = f"{meta}: cannot read the bag's metadata: {outside[0].describe()}"
+            raise BagCorrupt(msg, path=self.path)
         self.meta_version = info.get("version")
         self.ros_distro = info.get("ros_distro")
-        self.custom = {str(k): str(v) for k, v in (info.get("custom_data") or {}).items()}
+        custom_refused = [Refusal(r.path[2:], r.reason, r.line) for r in refusals]
+        self.custom, note = clean_custom_data(info.get("custom_data"), custom_refused,
+                                              "metadata.yaml")
+        if note:
+            self.notes.append(note)
         try:
             count = int(info.get("message_count"))
             start = int(info["starting_time"]["nanoseconds_since_epoch"])

@@ -16,6 +16,7 @@ from typing import Any
 
 import yaml
 
+from ..physics.safe_yaml import Refusal, load_yaml_tolerant
 from .errors import LostData
 from .qos import QosProfile
 
@@ -28,10 +29,13 @@ __all__ = [
     "MCAP_MAGIC",
     "ROS1_MAGIC",
     "SQLITE_MAGIC",
+    "MAX_CUSTOM_DATA_BYTES",
+    "MAX_METADATA_BYTES",
     "SUFFIX_STORAGE",
     "MessageFile",
     "Raw",
     "StoredTopic",
+    "clean_custom_data",
     "custom_data_from_file",
     "embedded_metadata",
     "message_compressed",
@@ -43,6 +47,11 @@ MCAP_MAGIC = b"\x89MCAP0\r\n"
 SQLITE_MAGIC = b"SQLite format 3\x00"
 ROS1_MAGIC = b"#ROSBAG V2.0"
 _ZSTD_MAGIC = b"\x28\xb5\x2f\xfd"
+
+#: Largest rosbag2 metadata text read (metadata.yaml or the copy in a storage file) [bytes].
+MAX_METADATA_BYTES = 16 << 20
+#: Largest ``custom_data`` accepted (keys and values together) [characters].
+MAX_CUSTOM_DATA_BYTES = 1 << 20
 
 #: Storage of a file by its suffix.
 SUFFIX_STORAGE = {".mcap": "mcap", ".db3": "sqlite3", ".bag": "ros1"}
@@ -154,21 +163,61 @@ def embedded_metadata(path: Path, storage: str) -> Mapping[str, Any]:
             text = row[0] if row else None
     except Exception:  # the embedded metadata is optional
         return {}
-    if not text:
+    if not text or not isinstance(text, str) or len(text) > MAX_METADATA_BYTES:
         return {}
     try:
-        doc = yaml.safe_load(text)
+        doc, refusals = load_yaml_tolerant(text)
     except yaml.YAMLError:
         return {}
+    info = doc
     if isinstance(doc, Mapping) and "rosbag2_bagfile_information" in doc:
-        doc = doc["rosbag2_bagfile_information"]
-    return doc if isinstance(doc, Mapping) else {}
+        info = doc["rosbag2_bagfile_information"]
+        refusals = [r for r in refusals if r.path[:1] == ("rosbag2_bagfile_information",)]
+        refusals = [Refusal(r.path[1:], r.reason, r.line) for r in refusals]
+    if not isinstance(info, Mapping):
+        return {}
+    if any(r.path[:1] != ("custom_data",) for r in refusals):
+        return {}  # refused outside custom_data: the copy is not used
+    if refusals:
+        info = {**info, "custom_data": None}
+    return info
+
+
+def clean_custom_data(
+    raw: Any, refusals: list[Refusal], where: str
+) -> tuple[dict[str, str], str | None]:
+    """A bag's ``custom_data`` (rosbag2: a map of strings to strings) as untrusted input:
+    ``(data, None)`` when it is a mapping of scalars within :data:`MAX_CUSTOM_DATA_BYTES`,
+    else ``({}, note)``: the whole custom_data treated as absent, the note saying why
+    (``refusals``: the loader's, with paths inside custom_data)."""
+    if refusals:
+        why = refusals[0].describe() + (
+            f" (and {len(refusals) - 1} more)" if len(refusals) > 1 else "")
+        return {}, f"{where}: custom_data ignored: {why}"
+    if raw is None:
+        return {}, None
+    if not isinstance(raw, Mapping):
+        return {}, f"{where}: custom_data ignored: not a mapping of strings"
+    out: dict[str, str] = {}
+    size = 0
+    for k, v in raw.items():
+        if not isinstance(k, (str, int, float, bool)) or not isinstance(
+            v, (str, int, float, bool, type(None))
+        ):
+            return {}, f"{where}: custom_data ignored: the value of {str(k)[:60]!r} is not text"
+        key, value = str(k), str(v)
+        size += len(key) + len(value)
+        if size > MAX_CUSTOM_DATA_BYTES:
+            return {}, (f"{where}: custom_data ignored: more than {MAX_CUSTOM_DATA_BYTES} "
+                        "characters")
+        out[key] = value
+    return out, None
 
 
 def custom_data_from_file(path: Path, storage: str) -> dict[str, str]:
-    """custom_data from the rosbag2 metadata copy inside a storage file (no metadata.yaml)."""
-    data = embedded_metadata(path, storage).get("custom_data")
-    return {str(k): str(v) for k, v in (data or {}).items()} if isinstance(data, Mapping) else {}
+    """custom_data from the rosbag2 metadata copy inside a storage file (no metadata.yaml);
+    ``{}`` when it is missing or not acceptable (:func:`clean_custom_data`)."""
+    return clean_custom_data(embedded_metadata(path, storage).get("custom_data"), [], "")[0]
 
 
 def message_compressed(path: Path, storage: str) -> bool:

@@ -9,7 +9,8 @@ Model types (the paper's seals as configurations of one chain):
 - ``three_mass``: dry gas seal with a flexibly mounted rotor ring (Fig. 8).
 
 Every number in a preset file has its source under ``sources:`` (docs/presets.md lists them).
-Files are loaded with ``yaml.safe_load`` (no tags that execute code).
+Files are loaded with :func:`.safe_yaml.load_yaml`: PyYAML's safe loader (no tags that execute
+code) with aliases and deep nesting refused, at most :data:`MAX_SEAL_FILE_BYTES`.
 """
 
 from __future__ import annotations
@@ -32,9 +33,12 @@ from .chain import (
     Ring,
 )
 from .errors import PresetError
+from .safe_yaml import YamlRefused, load_yaml
 
 PRESET_DIR = Path(__file__).resolve().parent.parent / "presets"
 MODEL_TYPES = ("contact_single", "gas_single", "two_mass", "three_mass")
+#: Largest seal file read [bytes] (the shipped ones are 2-8 KB).
+MAX_SEAL_FILE_BYTES = 1 << 20
 
 
 # Physical ranges (SI) used to catch unit slips (um given where m is expected, ...).
@@ -139,11 +143,17 @@ def load_seal_file(path: str | Path) -> SealSpec:
     """Parse and validate a seal file (YAML, safe loader)."""
     p = Path(path)
     try:
+        size = p.stat().st_size
+        if size > MAX_SEAL_FILE_BYTES:
+            raise PresetError("seal_file", f"{p} is {size} bytes, more than the "
+                              f"{MAX_SEAL_FILE_BYTES} a seal file may have")
         text = p.read_text()
     except OSError as exc:
         raise PresetError("seal_file", f"cannot read {p}: {exc.strerror}") from exc
     try:
-        data = yaml.safe_load(text)
+        data = load_yaml(text)
+    except YamlRefused as exc:
+        raise PresetError(exc.key or "seal_file", f"not accepted: {exc}", str(p)) from None
     except yaml.YAMLError as exc:
         raise PresetError("seal_file", f"not valid (safe) YAML: {exc}", str(p)) from exc
     return parse_spec(data, str(p))
