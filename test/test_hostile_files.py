@@ -129,3 +129,22 @@ def test_alias_bomb_in_custom_data_is_dropped_and_the_bag_analysed(small_bag, tm
         assert any("custom_data" in n and "alias" in n for n in info.notes), info.notes
         assert "seal_monitor.generator" not in info.custom_data or (
             len(info.custom_data["seal_monitor.generator"]) < 100)
+
+
+# -- 2. /dev/zero, FIFOs, huge files ---------------------------------------------------------
+@pytest.mark.parametrize("kind", ["dev_zero", "fifo", "directory", "huge"])
+def test_seal_file_that_is_not_a_small_regular_file_is_refused(kind, tmp_path):
+    if kind == "dev_zero":
+        path, words = Path("/dev/zero"), "a device, not a regular file"
+    elif kind == "fifo":
+        path, words = tmp_path / "fifo.yaml", "a FIFO, not a regular file"
+        os.mkfifo(path)
+    elif kind == "directory":
+        path, words = tmp_path, "a directory, not a regular file"
+    else:
+        path, words = tmp_path / "huge.yaml", "more than the 1048576"
+        with path.open("wb") as f:
+            f.truncate(50 << 20)  # sparse: 50 MB of zeros
+    p = cli("presets", "--check", str(path), timeout=20)
+    err = assert_one_line(p, 1, "seal_file", words)
+    assert len(err.strip().splitlines()) == 1, err

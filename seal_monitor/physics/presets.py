@@ -10,7 +10,8 @@ Model types (the paper's seals as configurations of one chain):
 
 Every number in a preset file has its source under ``sources:`` (docs/presets.md lists them).
 Files are loaded with :func:`.safe_yaml.load_yaml`: PyYAML's safe loader (no tags that execute
-code) with aliases and deep nesting refused, at most :data:`MAX_SEAL_FILE_BYTES`.
+code) with aliases and deep nesting refused, read from regular files only (a FIFO or device
+never blocks or streams), at most :data:`MAX_SEAL_FILE_BYTES`.
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ from .chain import (
     Ring,
 )
 from .errors import PresetError
-from .safe_yaml import YamlRefused, load_yaml
+from .safe_yaml import UntrustedFileError, YamlRefused, load_yaml, read_regular_file
 
 PRESET_DIR = Path(__file__).resolve().parent.parent / "presets"
 MODEL_TYPES = ("contact_single", "gas_single", "two_mass", "three_mass")
@@ -143,13 +144,12 @@ def load_seal_file(path: str | Path) -> SealSpec:
     """Parse and validate a seal file (YAML, safe loader)."""
     p = Path(path)
     try:
-        size = p.stat().st_size
-        if size > MAX_SEAL_FILE_BYTES:
-            raise PresetError("seal_file", f"{p} is {size} bytes, more than the "
-                              f"{MAX_SEAL_FILE_BYTES} a seal file may have")
-        text = p.read_text()
+        raw = read_regular_file(p, MAX_SEAL_FILE_BYTES, what="seal file")
+    except UntrustedFileError as exc:
+        raise PresetError("seal_file", f"cannot read {p}: {exc}") from None
     except OSError as exc:
-        raise PresetError("seal_file", f"cannot read {p}: {exc.strerror}") from exc
+        raise PresetError("seal_file", f"cannot read {p}: {exc.strerror or exc}") from None
+    text = raw.decode()
     try:
         data = load_yaml(text)
     except YamlRefused as exc:
