@@ -144,10 +144,13 @@ class AngleAlignment:
         return (self.config.use_angle and self.buffer.seen
                 and not self.inputs.stats[ANGLE].stale)
 
-    def covered(self, t_end: float, newest_axial_end: float, meas_hint: float) -> bool:
+    def covered(self, t_end: float, newest_axial_end: float, meas_hint: float,
+                angle_end0: float = -math.inf) -> bool:
         """An axial chunk ending at t_end [s] may be processed: the angle covers it, or is
         not in use or stale, or it lags the axial stream (or the measurement time passed)
-        by more than channel_skew_s."""
+        by more than channel_skew_s, or it moved on by more than channel_skew_s since the
+        chunk's block arrived (angle_end0: the angle's end then [s]) without reaching it: a
+        block stamped ahead of the angle waits no longer than that, however far ahead."""
         cfg = self.config
         if not cfg.use_angle or self.inputs.stats[ANGLE].stale:
             return True
@@ -155,7 +158,9 @@ class AngleAlignment:
         if buf.seen and buf.end_s >= t_end - 0.5 * buf.dt_s:
             return True
         return (newest_axial_end - t_end > cfg.channel_skew_s
-                or meas_hint - t_end > cfg.channel_skew_s)
+                or meas_hint - t_end > cfg.channel_skew_s
+                or (math.isfinite(angle_end0)
+                    and buf.end_s - angle_end0 > cfg.channel_skew_s))
 
     def push(self, t0_s: Any, fs: Any, samples: Any, clock_s: float | None,
              pending_s: float) -> None:
@@ -165,11 +170,14 @@ class AngleAlignment:
         st = self.inputs.stats[ANGLE]
         x, n = as_samples(samples)
         ok = x is not None and is_rate(fs) and is_time(t0_s)
-        self.inputs.arrival(ANGLE, t0_s, n, clock_s, rates=ok,
+        why = self.inputs.block_problem(t0_s, fs, x, n) if self.config.use_angle else ""
+        if ok and n and not why:
+            why = self.inputs.stamp_problem(ANGLE, float(t0_s), float(fs), n, clock_s)
+        self.inputs.arrival(ANGLE, t0_s, n, clock_s, rates=ok and not why,
                             fs=float(fs) if ok else math.nan)
         self._committed = False
         try:
-            self._block(t0_s, fs, x, n, pending_s)
+            self._block(t0_s, fs, x, n, pending_s, why)
         except Exception:
             if not self._committed:  # keep the accounting whole
                 st.samples_rejected += n
@@ -177,6 +185,8 @@ class AngleAlignment:
             raise
 
     def _reject(self, n: int, why: str, t0_s: Any) -> list[AlarmEvent]:
+        """Refuse a whole angle block (counted, SENSOR_FAULT ALERT on the angle, stamped at
+        t0_s if it can be trusted, else at the last sample's time)."""
         st = self.inputs.stats[ANGLE]
         st.samples_rejected += n
         st.samples_block_rejected += n
@@ -184,11 +194,12 @@ class AngleAlignment:
         self._committed = True
         st.last_problem = f"block rejected: {why}"
         self.inputs.notes.append(f"angle: {st.last_problem}")
-        return self.faults.set(AlarmKind.SENSOR_FAULT, ALERT, ANGLE, "block", True, t0_s,
-                               f"angle: {why}")
+        trusted = is_time(t0_s) and not self.inputs.stamp_untrusted(why)
+        return self.faults.set(AlarmKind.SENSOR_FAULT, ALERT, ANGLE, "block", True,
+                               t0_s if trusted else math.nan, f"angle: {why}")
 
-    def _block(self, t0_s: Any, fs_in: Any, x: np.ndarray | None, n: int, pending: float
-               ) -> None:
+    def _block(self, t0_s: Any, fs_in: Any, x: np.ndarray | None, n: int, pending: float,
+               why: str) -> None:
         cfg = self.config
         st = self.inputs.stats[ANGLE]
         if not cfg.use_angle:
@@ -197,7 +208,6 @@ class AngleAlignment:
             self._committed = True
             st.last_problem = "angle input disabled (use_angle false)"
             return
-        why = self.inputs.block_problem(t0_s, fs_in, x, n)
         if why:
             self.events.extend(self._reject(n, why, t0_s))
             return
@@ -218,6 +228,9 @@ class AngleAlignment:
             self.faults.flat[ANGLE] = (math.nan, math.nan)
         ngood = int(_count(good))
         nbad = n - ngood
+        gap_s = t_first - self.buffer.end_s
+        if self.buffer.seen and 1.5 / fs < gap_s < cfg.max_missing_gap_s:
+            st.samples_missing += max(int(round(gap_s * fs)) - 1, 0)  # lost blocks
         if t_first > self.buffer.end_s:  # the times increase: all after the end
             keep = good
             ndup = 0
@@ -239,7 +252,7 @@ class AngleAlignment:
             st.first_stamp_s = t0
         st.last_stamp_s = t_last if not math.isfinite(st.last_stamp_s) else max(
             st.last_stamp_s, t_last)
-        events: list[AlarmEvent] = []
+        events: list[AlarmEvent] = self.faults.input_faults(self.inputs, ANGLE, t0, t_last, "")
         if st.stale:
             st.stale = False
         quiet = not nbad and self.faults.quiet(ANGLE_FAULTS)

@@ -39,3 +39,14 @@ class MonitorConfig:
     max_missing_gap_s: float = 60.0  # longer forward gaps: a time jump, not missing samples
     angle_keep_s: float = 2.0  # [s] angle history kept for alignment beyond what axial needs
     rate_range_hz: tuple[float, float] = (1.0, 1e7)  # plausible sample rates [Hz]
+    #: [s] a block stamped further than this from its channel's own time base (the end of
+    #: the last block accepted, carried on by the caller's clock when it is known) is refused
+    #: (SENSOR_FAULT ALERT); a second block continuing it starts a new time base there
+    max_stamp_jump_s: float = 60.0
+    #: [s] of the caller's clock (or measurement time offline) from the first tick after which
+    #: an axial channel that never received data is Not-OK (SENSOR_FAULT)
+    startup_inhibit_s: float = 10.0
+    #: the sample rate measured from the stamps may differ this much (fraction) from the
+    #: stamped one before it is a SENSOR_FAULT (the median over ``rate_blocks`` blocks)
+    rate_tolerance: float = 0.05
+    rate_blocks: int = 8

@@ -16,7 +16,7 @@ import numpy as np
 
 from .alarms import AlarmEvent, AlarmKind, AlarmLevel, AlarmManager, make_alarm_id
 from .config import MonitorConfig
-from .inputs import ANGLE, AXIAL, ChannelStats
+from .inputs import ANGLE, AXIAL, ChannelStats, InputChecks
 
 __all__ = ["ALERT", "ANGLE_FAULTS", "AXIAL_FAULTS", "DANGER", "MODEL_FAULTS", "Faults"]
 
@@ -80,6 +80,34 @@ class Faults:
         self._fault_ids[(kind, level, ch)] = ent
         return ent
 
+    def has(self, kind: AlarmKind, level: AlarmLevel, ch: str, reason: str) -> bool:
+        """The reason stands behind that state alarm."""
+        ent = self._fault_ids.get((kind, level, ch))
+        return ent is not None and reason in ent[0]
+
+    def input_faults(self, inputs: InputChecks, ch: str, t0: float, end: float,
+                     frame_id: str) -> list[AlarmEvent]:
+        """The faults of a block of channel ch accepted (first and last stamps [s]): a
+        sample rate that the stamps contradict (Not-OK: SENSOR_FAULT DANGER on the axial,
+        ALERT on the angle), two sources on one channel (SENSOR_FAULT ALERT)."""
+        rate = inputs.rate_mismatch(ch)
+        src = inputs.sources(ch, t0, end, frame_id)
+        if rate:
+            src = ""  # a mislabelled rate makes the blocks overlap: not a second source
+        ev: list[AlarmEvent] = []
+        sf = AlarmKind.SENSOR_FAULT
+        st = self.stats[ch]
+        for reason, why, level in (("rate", rate, DANGER if ch == AXIAL else ALERT),
+                                   ("source", src, ALERT)):
+            if why:
+                if not self.has(sf, level, ch, reason):
+                    inputs.notes.append(f"{ch}: {why}")
+                st.last_problem = why
+                ev += self.set(sf, level, ch, reason, True, t0, f"{ch}: {why}")
+            elif self.has(sf, level, ch, reason):
+                ev += self.set(sf, level, ch, reason, False, t0, f"{ch}: {reason} OK again")
+        return ev
+
     def quiet(self, keys: tuple[FaultKey, ...]) -> bool:
         """No reason stands behind these state alarms and none has its condition: clearing
         any of their reasons (``set`` with active False) changes nothing. (Remembered
@@ -135,9 +163,12 @@ class Faults:
                         f"{ch}: {st.last_problem}" if flat else f"{ch}: signal moves again")
 
     def sensor_state(self, t: np.ndarray, good: np.ndarray, raw: np.ndarray, any_good: bool,
-                     notes: list[str], nbad: int | None = None) -> list[AlarmEvent]:
+                     notes: list[str], nbad: int | None = None, fresh: bool = True
+                     ) -> list[AlarmEvent]:
         """The axial sensor alarms after the kept samples of a chunk (times t [s], their
-        validity, raw values): invalid samples, flat line, no usable sample."""
+        validity, raw values): invalid samples, flat line, no usable sample. fresh: the
+        chunk's block arrived after the channel was last declared stale (only such data is
+        data back: a chunk that arrived before does not clear the stale fault)."""
         st = self.stats[AXIAL]
         ev: list[AlarmEvent] = []
         t0 = float(t[0])
@@ -158,7 +189,10 @@ class Faults:
         ev += self.set(sf, ALERT, AXIAL, "invalid", nbad > 0, t_bad,
                        f"axial: {st.last_problem}" if nbad else "axial OK")
         ev += self.set(sf, DANGER, AXIAL, "missing", False, t0, "")
-        ev += self.set(sf, DANGER, AXIAL, "stale", False, t0, "axial data back")
+        ev += self.set(sf, DANGER, AXIAL, "never", False, t0, "axial data arrives")
+        if fresh:
+            st.stale = False
+            ev += self.set(sf, DANGER, AXIAL, "stale", False, t0, "axial data back")
         # a good sample is a finite raw one (k * x + offset finite needs x finite)
         ev += self.flatline(AXIAL, t0, float(t[-1]), raw if nbad == 0 else raw[np.isfinite(raw)])
         ev += self.set(sf, DANGER, AXIAL, "no_good", not any_good, t0,

@@ -11,22 +11,27 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass
+from itertools import pairwise
 from typing import Any
 
 import numpy as np
 
 from .config import ChannelConfig, MonitorConfig
 
-__all__ = ["ANGLE", "AXIAL", "CHANNELS", "ChannelStats", "InputChecks", "as_samples",
-           "is_rate", "is_time"]
+__all__ = ["ANGLE", "AXIAL", "CHANNELS", "MAX_STAMP_S", "ChannelStats", "InputChecks",
+           "as_samples", "is_rate", "is_time"]
 
 AXIAL = "axial"
 ANGLE = "angle"
 CHANNELS = (AXIAL, ANGLE)
+#: [s] stamps from here on cannot be told apart from 1901 in a ROS stamp (int32 seconds)
+MAX_STAMP_S = 2.0**31
 
 _count = np.count_nonzero
 # what ndarray.min(), .max() and .sum() reduce with (without their Python wrappers)
 _MIN, _MAX, _SUM = np.minimum.reduce, np.maximum.reduce, np.add.reduce
+_SOURCE_WINDOW = 20  # [blocks] looked at for two sources on one channel
+_SOURCE_CONFLICTS = 3  # interleaved (partly overlapping) blocks in the window: two sources
 
 
 @dataclass
@@ -120,6 +125,22 @@ class InputChecks:
         self.arrivals: dict[str, deque[tuple[float, int, float]]] = {
             ch: deque(maxlen=50) for ch in CHANNELS}
         self.prev_rejected = {ch: 0 for ch in CHANNELS}
+        # per channel: the expected first stamp [s] after a block refused as far from the
+        # time base (NaN: none); a block there confirms the new time base
+        self.candidate = {ch: math.nan for ch in CHANNELS}
+        # per channel: the sample rate [Hz] measured from consecutive blocks' stamps
+        self.spacing: dict[str, deque[float]] = {ch: deque(maxlen=max(
+            int(config.rate_blocks), 2)) for ch in CHANNELS}
+        # per channel: (first stamp, last stamp [s], source) of the recent blocks accepted,
+        # whether each overlapped an earlier one (not a plain duplicate), the frame_id seen
+        # last, and the source (publisher id) the caller named for the next block
+        self.recent: dict[str, deque[tuple[float, float, str]]] = {
+            ch: deque(maxlen=_SOURCE_WINDOW) for ch in CHANNELS}
+        self.conflicts: dict[str, deque[bool]] = {
+            ch: deque(maxlen=_SOURCE_WINDOW) for ch in CHANNELS}
+        self.frame_id = {ch: "" for ch in CHANNELS}
+        self.frame_id_changes = {ch: 0 for ch in CHANNELS}
+        self.next_source = {ch: "" for ch in CHANNELS}
 
     def channel(self, ch: str) -> ChannelConfig:
         """The configuration of channel ch."""
@@ -179,7 +200,49 @@ class InputChecks:
         end = float(t0_s) + (n - 1) / float(rate_hz)
         if not math.isfinite(end):
             return "block end time is not finite"
+        if end >= MAX_STAMP_S:
+            return (f"stamp {float(t0_s):.3f} s (block end {end:.3f} s) reaches 2^31 s: "
+                    "past the int32 seconds of a ROS stamp (it would read as 1901)")
         return ""
+
+    @staticmethod
+    def stamp_untrusted(why: str) -> bool:
+        """A whole-block refusal for its stamp (not finite, past 2^31 s, far from the time
+        base): the fault is stamped at the stream's own time instead."""
+        return why.startswith("stamp ")
+
+    def note_source(self, ch: str, source: str) -> None:
+        """The publisher (e.g. its GID as text) of the next block of channel ch."""
+        self.next_source[ch] = str(source)
+
+    def stamp_problem(self, ch: str, t0: float, fs: float, n: int,
+                      clock_s: float | None) -> str:
+        """Why a block stamped t0 [s] (n samples at fs [Hz], arrived at the caller's clock
+        clock_s [s]) is refused as far from its channel's own time base ("" if it is not):
+        more than ``max_stamp_jump_s`` from where the last block accepted ended, carried on
+        by the clock time since it arrived when the clock is known. A block that continues
+        a refused one (within ``reinit_gap_s``) is a new time base and accepted."""
+        st = self.stats[ch]
+        base = st.arrival_end_s
+        cand = self.candidate[ch]
+        self.candidate[ch] = math.nan
+        if not math.isfinite(base):
+            return ""
+        lim = self.config.max_stamp_jump_s
+        dist = t0 - (base + 1.0 / fs)
+        if abs(dist) <= lim:
+            return ""
+        if (clock_s is not None and is_time(clock_s)
+                and math.isfinite(st.last_arrival_clock_s)
+                and abs(dist - (float(clock_s) - st.last_arrival_clock_s)) <= lim):
+            return ""  # the clock moved on as far: the stream paused, it did not jump
+        if math.isfinite(cand) and abs(t0 - cand) <= self.config.reinit_gap_s:
+            self.notes.append(f"{ch}: new time base at {t0:.6f} s ({dist:+.3f} s from the "
+                              "old one), confirmed by a second block")
+            return ""
+        self.candidate[ch] = t0 + n / fs
+        return (f"stamp {t0:.6f} s is {dist:+.3f} s from the stream's time base "
+                f"(more than max_stamp_jump_s {lim:g} s): refused")
 
     def arrival(self, ch: str, t0: Any, n: int, clock_s: float | None,
                 rates: bool = True, fs: float = math.nan) -> None:
@@ -202,7 +265,68 @@ class InputChecks:
             if t0f <= last[0] or t0f - last[0] > self.config.reinit_gap_s + last[1] / max(
                     st.sample_rate_hz, 1e-9):
                 arr.clear()  # a discontinuity: measure the rates afresh
+                self.spacing[ch].clear()
+            else:
+                self.spacing[ch].append(last[1] / (t0f - last[0]))
         arr.append((t0f, n, t0f if ck is None else ck))
+
+    def sources(self, ch: str, t0: float, end: float, frame_id: str) -> str:
+        """Two sources on one channel ("" if not): blocks of different publishers (the
+        source the caller named with :meth:`note_source`, else the frame_id) alternating in
+        the recent blocks, or blocks interleaving with earlier ones (a stamp inside an earlier
+        block's span that is not a plain duplicate of it). A frame_id that changes once is
+        noted only. Called for every block accepted (first stamp t0, last end [s])."""
+        src = self.next_source[ch] or frame_id
+        self.next_source[ch] = ""
+        last_fid = self.frame_id[ch]
+        if frame_id != last_fid:
+            if last_fid:
+                self.frame_id_changes[ch] += 1
+                self.notes.append(f"{ch}: frame_id changed {last_fid!r} -> {frame_id!r}")
+            self.frame_id[ch] = frame_id
+        rec = self.recent[ch]
+        conflict = False
+        for a0, a1, _ in list(rec)[-4:]:
+            # a stamp inside an earlier block's span, or a block spanning an earlier start
+            if a0 != t0 and (a0 <= t0 <= a1 or t0 < a0 <= end):
+                conflict = True
+                break
+        self.conflicts[ch].append(conflict)
+        rec.append((t0, end, src))
+        switches = sum(1 for a, b in pairwise(rec) if a[2] != b[2])
+        if switches >= 2:
+            names = sorted({r[2] for r in rec})
+            return (f"two sources on one channel: blocks from {', '.join(map(repr, names))} "
+                    "alternate")
+        # (only over as many blocks as the rate check takes: a mislabelled sample rate
+        # also makes every block overlap the one before, and is told first)
+        if (sum(self.conflicts[ch]) >= _SOURCE_CONFLICTS
+                and len(rec) > self.spacing[ch].maxlen):
+            return ("two sources on one channel: blocks interleave with earlier ones "
+                    f"({sum(self.conflicts[ch])} of the last {len(rec)} overlap them)")
+        return ""
+
+    def rate_mismatch(self, ch: str) -> str:
+        """The stamped sample rate differs persistently from the one the stamps show: the
+        median over the last ``rate_blocks`` pairs of consecutive blocks (samples of a block
+        over the time to the next one's stamp [Hz]) off by more than ``rate_tolerance``
+        ("" if not, or not measured yet), the stamps advancing steadily at the measured rate
+        (three quarters of the pairs within the tolerance). Lost blocks now and then do not
+        move a median."""
+        sp = self.spacing[ch]
+        fs = self.stats[ch].sample_rate_hz
+        if len(sp) < sp.maxlen or not math.isfinite(fs):
+            return ""
+        rates = np.fromiter(sp, float, len(sp))
+        measured = float(np.median(rates))
+        tol = self.config.rate_tolerance
+        if abs(measured - fs) <= tol * fs:
+            return ""
+        if _count(np.abs(rates - measured) <= tol * measured) < 0.75 * rates.size:
+            return ""  # no steady rate (blocks of two sources interleaving): not this
+
+        return (f"stamped sample rate {fs:g} Hz, but the stamps advance at {measured:.6g} Hz "
+                "(mislabelled sample rate)")
 
     def rate_seen(self, ch: str, rate_hz: float) -> None:
         """The stamped sample rate [Hz] of a good block: a change is counted and noted."""

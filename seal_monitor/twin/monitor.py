@@ -64,7 +64,16 @@ from .alarms import AlarmEvent, AlarmKind, AlarmManager
 from .align import AngleAlignment, _AngleBuffer
 from .config import ChannelConfig, MonitorConfig
 from .faults import ALERT, DANGER, Faults
-from .inputs import ANGLE, AXIAL, CHANNELS, ChannelStats, InputChecks, as_samples, is_time
+from .inputs import (
+    ANGLE,
+    AXIAL,
+    CHANNELS,
+    MAX_STAMP_S,
+    ChannelStats,
+    InputChecks,
+    as_samples,
+    is_time,
+)
 from .predict import Predictor
 from .queue import MIN_CHUNK, BlockQueue, _Queued
 from .results import MonitorOutput, OutputStats, concat_results, twin_diagnostics
@@ -123,6 +132,7 @@ class SealMonitor:
         self.predictor = Predictor(self.timeline, self.align, self.driver, self.faults,
                                    self.alarms, self.notes, spec.model_type,
                                    self.closing_force_n)
+        self._start_ref: float | None = None  # clock [s] of the first tick (start-up inhibit)
         #: test hook: measurement times [s] at which the twin state is corrupted (NaN) so the
         #: engine fails there (fault-injection tests of MODEL_FAULT handling)
         self.inject_model_fault_at_s: list[float] = []
@@ -172,11 +182,16 @@ class SealMonitor:
         return len(self.queue.items)
 
     def backlog_age_s(self, wall_now: float | None = None) -> float:
-        """Wall-clock age [s] of the oldest queued block that could be processed now but
-        is not started (0 if none): the processing backlog. A block waiting for its angle
-        data (measurement time to pass) is not backlog."""
+        """Wall-clock age [s] of the oldest queued block not started (0 if none): the
+        processing backlog, a block waiting for its angle data included (it ages)."""
         now = time.monotonic() if wall_now is None else wall_now
-        return self.queue.backlog_age_s(now, self._covered)
+        return self.queue.backlog_age_s(now)
+
+    def note_source(self, channel: str, source: str) -> None:
+        """The publisher of the next block of ``channel`` (e.g. its GID as hex text, from
+        the transport's message info): blocks of two publishers on one channel are a
+        SENSOR_FAULT."""
+        self.inputs.note_source(channel, source)
 
     def measurement_now(self, clock_s: float) -> float:
         """Estimate of the current measurement time [s] at the caller's clock ``clock_s``
@@ -190,9 +205,10 @@ class SealMonitor:
     def _fault_time(self, t_s: float) -> float:
         return self.timeline.fault_time(t_s, self.alarms.now_s)
 
-    def _covered(self, t_end: float) -> bool:
+    def _covered(self, t_end: float, q: _Queued | None = None) -> bool:
         tl = self.timeline
-        return self.align.covered(t_end, tl.newest_axial_end, tl.meas_hint)
+        return self.align.covered(t_end, tl.newest_axial_end, tl.meas_hint,
+                                  -math.inf if q is None else q.angle_end0)
 
     # ------------------------------------------------------------------ inputs
     def push_angle(self, t0_s: float, sample_rate_hz: float, samples: Any, *,
@@ -226,8 +242,12 @@ class SealMonitor:
         t0 = float(t0_s) if is_time(t0_s) else math.nan
         rate = float(fs) if is_time(fs) else math.nan
         wall = time.monotonic()
+        if not why:
+            why = inputs.stamp_problem(AXIAL, t0, rate, n, clock_s)
         if why:
-            q = _Queued(t0, rate, np.zeros(0), np.zeros(0), str(frame_id), n, wall, reject=why)
+            q = _Queued(t0 if t0 < MAX_STAMP_S else math.nan, rate, np.zeros(0), np.zeros(0),
+                        str(frame_id), n, wall, reject=why)
+            q.fault_t = math.nan if inputs.stamp_untrusted(why) else t0
             inputs.arrival(AXIAL, t0_s, n, clock_s, rates=False)
             st.samples_queued += n
             self.queue.items.append(q)
@@ -236,10 +256,13 @@ class SealMonitor:
         z, valid = inputs.convert_valid(AXIAL, x)
         q = _Queued(t0, rate, x, z, str(frame_id), n, wall)
         q.valid = valid
+        q.angle_end0 = self.align.buffer.end_s
         inputs.rate_seen(AXIAL, rate)
         inputs.arrival(AXIAL, t0_s, n, clock_s, fs=rate)
+        self._orphan_events.extend(self.faults.input_faults(inputs, AXIAL, t0, q.end_s,
+                                                            str(frame_id)))
         st.samples_queued += n
-        st.stale = False  # data is back: the stale fault clears when it is processed
+        # data is back: the stale fault (and st.stale) clears when it is processed
         self.timeline.newest_axial_end = max(self.timeline.newest_axial_end, q.end_s)
         self.queue.insert(q)
 
@@ -268,7 +291,7 @@ class SealMonitor:
             if max_wall_s is not None and self.queue.proc_rate > 0:
                 left = max_wall_s - (time.perf_counter() - start)
             i1 = min(q.pos + self.queue.chunk_size(left), q.n)
-            if not force and not self._covered(q.t0 + (i1 - 1) / q.fs):
+            if not force and not self._covered(q.t0 + (i1 - 1) / q.fs, q):
                 break
             c0 = time.perf_counter()
             try:
@@ -312,8 +335,14 @@ class SealMonitor:
             st.samples_shed += n
             notes.append(f"load shed: block of {n} samples dropped")
             if math.isfinite(q.end_s):
-                # the twin continues after the shed data: no missing samples, a re-init
+                # the twin continues after the shed data (a re-init); the samples lost
+                # before it (never arrived) are missing, counted from the stamps
                 tl = self.timeline
+                if tl.last_t is not None:
+                    dt = tl.last_dt or 1.0 / q.fs
+                    gap = q.t0 - (tl.last_t + dt)
+                    if 0.5 * dt < gap < self.config.max_missing_gap_s:
+                        st.samples_missing += int(round(gap / dt))
                 tl.last_t = q.end_s if tl.last_t is None else max(tl.last_t, q.end_s)
                 tl.last_dt = 1.0 / q.fs
                 tl.force_reinit = "load shed (processing fell behind)"
@@ -323,7 +352,7 @@ class SealMonitor:
             st.last_problem = f"block rejected: {q.reject}"
             notes.append(st.last_problem)
             self.notes.append(f"axial: {st.last_problem}")
-            events += self.faults.set(_SF, ALERT, AXIAL, "block", True, q.t0,
+            events += self.faults.set(_SF, ALERT, AXIAL, "block", True, q.fault_t,
                                       f"axial: {q.reject}")
         latency = max(time.monotonic() - q.wall_s, 0.0)
         return self.out_stats.rejected(q, events, notes, latency, self.config.max_block_samples)
@@ -395,7 +424,7 @@ class SealMonitor:
                 tk, vk, rk = t, valid, raw
             else:
                 tk, vk, rk = t[idx], valid[idx], raw[idx]
-            events += self.faults.sensor_state(tk, vk, rk, n_use > 0, notes, n_bad)
+            events += self.faults.sensor_state(tk, vk, rk, n_use > 0, notes, n_bad, q.fresh)
         if kept and (n_use or tl.last_z is not None):
             angle_used = self.angle_active
             res, gap, lift, n_fault = self.predictor.predict(
@@ -444,8 +473,12 @@ class SealMonitor:
         angle_on = self.config.use_angle and self.align.buffer.seen
         for ch, t_est in tl.stale_channels(now_s, clock_s, self.stats, angle_on):
             level = DANGER if ch == AXIAL else ALERT
+            if ch == AXIAL:  # what is queued now arrived before: it is no data back
+                for q in self.queue.items:
+                    q.fresh = False
             ev += self.faults.set(_SF, level, ch, "stale", True, t_est,
                                   f"{ch}: stale, {self.stats[ch].last_problem}")
+        ev += self._never_fed(now_s, clock_s)
         if is_time(now_s):
             tl.meas_hint = max(tl.meas_hint, float(now_s))
             t = float(now_s)
@@ -458,6 +491,27 @@ class SealMonitor:
                 t = min(t, tl.last_t)
             ev += self.alarms.tick(t)
         return ev
+
+    def _never_fed(self, now_s: float, clock_s: float | None) -> list[AlarmEvent]:
+        """An axial channel that never received a block is Not-OK once the start-up
+        inhibit has passed since the first tick: SENSOR_FAULT stamped at the caller's clock
+        (measurement time ``now_s`` offline)."""
+        st = self.stats[AXIAL]
+        if st.blocks:
+            return []
+        ref = (float(clock_s) if clock_s is not None and is_time(clock_s)
+               else float(now_s) if is_time(now_s) else None)
+        if ref is None:
+            return []
+        if self._start_ref is None or ref < self._start_ref:
+            self._start_ref = ref
+        waited = ref - self._start_ref
+        if waited <= self.config.startup_inhibit_s or self.faults.has(
+                _SF, DANGER, AXIAL, "never"):
+            return []
+        st.last_problem = f"no axial data received in {waited:.1f} s since start-up"
+        return self.faults.set(_SF, DANGER, AXIAL, "never", True, ref,
+                               f"axial: never received data ({st.last_problem})")
 
     def recover_if_stale_cleared(self) -> None:  # pragma: no cover - kept for API symmetry
         """Nothing to do (kept for API symmetry)."""

@@ -48,6 +48,9 @@ class _Queued:
     rejected: int = 0
     proc_s: float = 0.0
     angle_used: bool = False
+    angle_end0: float = -math.inf  # end of the angle history when it arrived [s]
+    fresh: bool = True  # arrived after the last time the channel was declared stale
+    fault_t: float = math.nan  # stamp [s] of a whole-block rejection's fault (NaN: last_t)
 
     @property
     def end_s(self) -> float:
@@ -116,30 +119,29 @@ class BlockQueue:
             self.proc_rate = rate if self.proc_rate <= 0 else (
                 0.7 * self.proc_rate + 0.3 * rate)
 
-    def backlog_age_s(self, wall_now: float, covered: Callable[[float], bool]) -> float:
-        """Wall-clock age [s] at wall_now of the oldest queued block that could be processed
-        now but is not started (0 if none): the processing backlog. A block waiting for its
-        angle data (``covered`` false for its first chunk's end) is not backlog."""
+    def backlog_age_s(self, wall_now: float) -> float:
+        """Wall-clock age [s] at wall_now of the oldest queued block not started (0 if
+        none), whether it waits for the processor or for its angle data: a block that waits
+        ages (how long a wait can last is bounded by the monitor's release rules)."""
         for q in self.items:
             if q.reject or q.shed or q.started:
                 continue
-            if not covered(q.t0 + (min(q.n, self.config.chunk_samples) - 1) / q.fs):
-                return 0.0
             return max(wall_now - q.wall_s, 0.0)
         return 0.0
 
-    def shed(self, limit_s: float, wall_now: float, covered: Callable[[float], bool]) -> int:
+    def shed(self, limit_s: float, wall_now: float,
+             covered: Callable[[float, _Queued], bool]) -> int:
         """Load shedding: when the backlog is older than limit_s [s] (wall clock), mark shed
         every queued block not started that arrived more than a quarter of that before
         wall_now [s]. Returns the samples shed."""
-        if self.backlog_age_s(wall_now, covered) <= limit_s:
+        if self.backlog_age_s(wall_now) <= limit_s:
             return 0
         keep_after = wall_now - 0.25 * limit_s
         shed = 0
         for q in self.items:
             if q.started or q.reject or q.shed:
                 continue
-            if q.wall_s > keep_after or not covered(q.end_s):
+            if q.wall_s > keep_after or not covered(q.end_s, q):
                 break  # newer blocks, or waiting for data rather than for the processor
             q.shed = True
             shed += q.n
