@@ -207,6 +207,26 @@ def test_two_frame_ids_or_publishers_on_one_channel_are_a_sensor_fault(n370):
         assert ("SENSOR_FAULT.ALERT.axial", "RAISED") in ids(all_events(outs, m)), how
 
 
+def test_interleaved_publication_sequence_numbers_are_a_sensor_fault(n370):
+    """Two publishers with the same frame_id and disjoint stamps: the node passes each
+    block's publication sequence number (DDS message info; rclpy gives no publisher GID)."""
+    m = mon(n370, use_angle=False)
+    outs = []
+    for i in range(14):
+        m.note_sequence(AXIAL, (100 if i % 2 else 5) + i // 2)
+        outs += m.push_axial(T0 + i * BS / FS, FS, z_at(np.arange(i * BS, (i + 1) * BS)),
+                             "probe")
+    assert ("SENSOR_FAULT.ALERT.axial", "RAISED") in ids(all_events(outs, m))
+    # one publisher restarting (its numbers start again) is no second source
+    m = mon(n370, use_angle=False)
+    outs = []
+    for i in range(14):
+        m.note_sequence(AXIAL, 1 + i if i < 7 else i - 6)
+        outs += m.push_axial(T0 + i * BS / FS, FS, z_at(np.arange(i * BS, (i + 1) * BS)),
+                             "probe")
+    assert not ids(all_events(outs, m))
+
+
 def test_a_frame_id_change_mid_stream_is_noted_without_alarm(n370):
     m = mon(n370, use_angle=False)
     outs = []

@@ -111,11 +111,13 @@ class SealMonitorNode(Node):
         self.pub_state = self.create_publisher(AlarmState, STATE_TOPIC, qos.state)
         self.pub_diag = self.create_publisher(DiagnosticArray, DIAG_TOPIC, qos.diagnostics)
         self.sub_axial = self.create_subscription(
-            Waveform, AXIAL_TOPIC, lambda msg: self._on_block("axial", msg), qos.inputs)
+            Waveform, AXIAL_TOPIC, lambda msg, info: self._on_block("axial", msg, info),
+            qos.inputs)
         self.sub_angle = None
         if cfg.use_angle:
             self.sub_angle = self.create_subscription(
-                Waveform, ANGLE_TOPIC, lambda msg: self._on_block("angle", msg), qos.inputs)
+                Waveform, ANGLE_TOPIC, lambda msg, info: self._on_block("angle", msg, info),
+                qos.inputs)
         self._alarm_services = AlarmServices(self, self.monitor.alarms, self._meas_now,
                                              self._publish_answer)
         self._diag = NodeDiagnostics(self.monitor, self.get_fully_qualified_name(), rel,
@@ -173,8 +175,12 @@ class SealMonitorNode(Node):
             self.get_logger().error(f"callback failed: {exc!r}")
         self._diag.record_callback(time.perf_counter() - t0)
 
-    def _ingest(self, channel: str, msg: Waveform) -> None:
-        """Queue one block in the monitor (cheap: processing comes later, with a budget)."""
+    def _ingest(self, channel: str, msg: Waveform, info: Any = None) -> None:
+        """Queue one block in the monitor (cheap: processing comes later, with a budget);
+        info: its DDS message info (the publication sequence number tells two publishers)."""
+        seq = info.get("publication_sequence_number") if isinstance(info, dict) else None
+        if isinstance(seq, int) and 0 < seq < 2**63:  # (unknown: 0 or the max)
+            self.monitor.note_sequence(channel, seq)
         clock: float | None = self._clock_s()
         if clock == 0.0:
             clock = None  # sim time before the first /clock: arrival time unknown yet
@@ -195,15 +201,15 @@ class SealMonitorNode(Node):
                     break
                 if info is None:
                     break
-                self._ingest(channel, info[0])
+                self._ingest(channel, info[0], info[1])
                 n += 1
         return n
 
-    def _on_block(self, channel: str, msg: Waveform) -> None:
-        """A block arrived on ``channel`` ("axial" or "angle"): queue it with whatever else
-        waits, then process."""
+    def _on_block(self, channel: str, msg: Waveform, info: Any = None) -> None:
+        """A block arrived on ``channel`` ("axial" or "angle") with its message info: queue
+        it with whatever else waits, then process."""
         def run() -> None:
-            self._ingest(channel, msg)
+            self._ingest(channel, msg, info)
             self._drain()
             self._work()
         self._timed(run)

@@ -141,6 +141,9 @@ class InputChecks:
         self.frame_id = {ch: "" for ch in CHANNELS}
         self.frame_id_changes = {ch: 0 for ch in CHANNELS}
         self.next_source = {ch: "" for ch in CHANNELS}
+        # per channel: the publication sequence number of the next block and of the last
+        self.next_seq: dict[str, int | None] = {ch: None for ch in CHANNELS}
+        self.last_seq: dict[str, int | None] = {ch: None for ch in CHANNELS}
 
     def channel(self, ch: str) -> ChannelConfig:
         """The configuration of channel ch."""
@@ -215,6 +218,11 @@ class InputChecks:
         """The publisher (e.g. its GID as text) of the next block of channel ch."""
         self.next_source[ch] = str(source)
 
+    def note_sequence(self, ch: str, seq: int) -> None:
+        """The publisher's sequence number of the next block of channel ch (DDS message
+        info): numbers that go back again and again are two publishers interleaving."""
+        self.next_seq[ch] = int(seq)
+
     def stamp_problem(self, ch: str, t0: float, fs: float, n: int,
                       clock_s: float | None) -> str:
         """Why a block stamped t0 [s] (n samples at fs [Hz], arrived at the caller's clock
@@ -274,7 +282,8 @@ class InputChecks:
         """Two sources on one channel ("" if not): blocks of different publishers (the
         source the caller named with :meth:`note_source`, else the frame_id) alternating in
         the recent blocks, or blocks interleaving with earlier ones (a stamp inside an earlier
-        block's span that is not a plain duplicate of it). A frame_id that changes once is
+        block's span that is not a plain duplicate of it, or a publication sequence number
+        given with :meth:`note_sequence` going back). A frame_id that changes once is
         noted only. Called for every block accepted (first stamp t0, last end [s])."""
         src = self.next_source[ch] or frame_id
         self.next_source[ch] = ""
@@ -291,6 +300,12 @@ class InputChecks:
             if a0 != t0 and (a0 <= t0 <= a1 or t0 < a0 <= end):
                 conflict = True
                 break
+        seq = self.next_seq[ch]
+        self.next_seq[ch] = None
+        if seq is not None:
+            last_seq = self.last_seq[ch]
+            conflict = conflict or (last_seq is not None and seq <= last_seq)
+            self.last_seq[ch] = seq
         self.conflicts[ch].append(conflict)
         rec.append((t0, end, src))
         switches = sum(1 for a, b in pairwise(rec) if a[2] != b[2])

@@ -193,6 +193,12 @@ class SealMonitor:
         SENSOR_FAULT."""
         self.inputs.note_source(channel, source)
 
+    def note_sequence(self, channel: str, seq: int) -> None:
+        """The publication sequence number of the next block of ``channel`` (the
+        transport's message info): numbers going back again and again are two publishers
+        on one channel (SENSOR_FAULT)."""
+        self.inputs.note_sequence(channel, seq)
+
     def measurement_now(self, clock_s: float) -> float:
         """Estimate of the current measurement time [s] at the caller's clock ``clock_s``
         (see :meth:`Timeline.measurement_now`)."""
