@@ -295,3 +295,223 @@ def test_sigkill_restart_keeps_standing_alarms_then_sigterm_writes_state(ros_env
     saved = {x.alarm_id: x for x in mgr.load_state(state).alarms}
     assert saved[danger].latched and not saved[danger].acknowledged
     assert not list(state.parent.glob(".*.tmp"))  # atomic: no temp file left behind
+
+
+# ------------------------------------------------------------------ issue 14, second round
+NSG = "/guard"
+GUARD = "g1"
+
+
+def _legacy_state_file(path, data: dict) -> None:
+    """A state file with a valid SHA-256, as anyone can write one (no HMAC)."""
+    import hashlib
+
+    body = json.dumps(data, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    doc = {"sha256": hashlib.sha256(body.encode()).hexdigest(), "state": data}
+    path.write_text(json.dumps(doc, sort_keys=True, indent=1) + "\n")
+
+
+_CLIENTS: dict = {}
+
+
+def _call(drv: Driver, srv_type, name: str, timeout: float = 30.0, **fields):
+    """Call a service of the node; one client per service, kept (a client created right
+    after another one on the same service may miss its first answer in Fast DDS)."""
+    client = _CLIENTS.get((id(drv), name))
+    if client is None:
+        client = _CLIENTS[(id(drv), name)] = drv.node.create_client(srv_type, name)
+    assert client.wait_for_service(timeout_sec=timeout), name
+    req = srv_type.Request()
+    for k, v in fields.items():
+        setattr(req, k, v)
+    fut = client.call_async(req)
+    assert drv.spin_until(fut.done, timeout), name
+    return fut.result()
+
+
+@pytest.fixture(scope="module")
+def guard(tmp_path_factory):
+    """One node whose ``state_file`` is a folder (other seals' files in it) holding an edited
+    state file of its own: a latched DANGER, and a DANGER 'shelved until 1e300 s'."""
+    from seal_monitor.twin.alarms import AlarmKind, AlarmManager
+    from seal_monitor.twin.monitor import load_spec, setpoints_for
+
+    tmp = tmp_path_factory.mktemp("guard")
+    folder = tmp / "states"
+    folder.mkdir()
+    (folder / "other_seal.json").write_text("another seal's state\n")
+    mgr = AlarmManager(GUARD, setpoints_for(load_spec("n370")))
+    g = np.ones(100)
+    g[50:] = 0.1
+    mgr.update(T0 + np.arange(100) / 20000.0, {AlarmKind.LOW_GAP: g})
+    assert mgr.shelve("LOW_GAP.DANGER", 600.0, T0 + 0.01, "mallory").success
+    data = mgr.to_dict()
+    for a in data["alarms"]:
+        if a["alarm_id"] == "LOW_GAP.DANGER":
+            a["shelved_until_s"] = 1e300  # shelved forever
+    _legacy_state_file(folder / f"{GUARD}.json", data)
+    node = NodeProc(tmp, {"preset": "n370", "seal_id": GUARD, "use_angle": False,
+                          "stale_s": 600.0, "diagnostics_period_s": 0.2,
+                          "state_file": f"{folder}/"}, dict(os.environ), ns=NSG)
+    drv = Driver("guard_driver")
+    drv.watch(NSG)
+    drv.watch_diagnostics()
+    drv.wait_node_outputs(NSG)
+    try:
+        yield node, drv, folder
+    finally:
+        drv.close()
+        rc = node.stop()
+        assert rc == 0, node.output()[-3000:]
+        assert "Traceback" not in node.output()
+
+
+def _standing(drv: Driver, ns: str) -> dict:
+    return {a.alarm_id: a for a in drv.states[ns][-1].alarms} if drv.states[ns] else {}
+
+
+def test_state_file_folder_is_never_renamed(guard):
+    """Issue 14 item 6: ``state_file:=folder/`` means ``folder/<seal_id>.json``; the folder
+    and the other seals' files in it stay; only the node's own (untrusted) file is set aside;
+    the new file carries an HMAC, its key (mode 0600) next to it."""
+    node, drv, folder = guard
+    assert drv.spin_until(lambda: bool(drv.states[NSG]), 30.0)
+    assert folder.is_dir() and not list(folder.parent.glob("states.bad-*"))
+    assert (folder / "other_seal.json").read_text() == "another seal's state\n"
+    assert list(folder.glob(f"{GUARD}.json.bad-*"))
+    assert drv.spin_until(lambda: "hmac_sha256" in json.loads(
+        (folder / f"{GUARD}.json").read_text() or "{}"), 10.0)
+    key = folder / f"{GUARD}.json.key"
+    assert key.stat().st_mode & 0o777 == 0o600
+
+
+def test_restored_fields_are_checked_and_a_lost_state_is_alarmed(guard):
+    """Issue 14 degraded items: a DANGER 'shelved until 1e300 s' is not restored (the 24 h
+    limit is checked on restore); the state set aside raises MODEL_FAULT.ALERT.state_file,
+    standing unacknowledged, and /diagnostics fills ``state_file_error``."""
+    node, drv, _ = guard
+    lost = "MODEL_FAULT.ALERT.state_file"
+    assert drv.spin_until(lambda: lost in _standing(drv, NSG), 30.0), _standing(drv, NSG)
+    st = _standing(drv, NSG)
+    assert not st[lost].acknowledged and "saved alarm state lost" in st[lost].text
+    assert not any(a.shelved for a in st.values())
+    assert drv.spin_until(lambda: (d := drv.diag(GUARD)) is not None
+                          and "shelved until" in d[2]["state_file_error"], 10.0)
+    assert drv.diag(GUARD)[0] >= 1  # WARN at least
+
+
+def test_use_sim_time_is_refused_at_run_time(guard):
+    """Issue 14 item 3: switching the clock at run time would stop the watchdog."""
+    node, drv, _ = guard
+    (r,) = drv.set_params(node.fqn, {"use_sim_time": True})
+    assert not r.successful and "use_sim_time" in r.reason, r.reason
+    assert drv.get_params(node.fqn, ["use_sim_time"]) == [False]
+    n = len(drv.diags)
+    assert drv.spin_until(lambda: len(drv.diags) >= n + 3, 10.0)  # the clock still runs
+
+
+def test_weakening_changes_are_refused_and_operator_actions_logged(guard):
+    """Issue 14 access: no disabling an alarm, no less severe DANGER setpoint, no shelving a
+    DANGER without allow_runtime_weakening; every operator action is logged."""
+    from seal_monitor_msgs.srv import AcknowledgeAlarm, ShelveAlarm
+
+    node, drv, _ = guard
+    for name, value in (("alarms.LOW_GAP.DANGER.enabled", False),
+                        ("alarms.ROTOR_RING_SEPARATION.DANGER.setpoint", 2e-5),
+                        ("alarms.LOW_GAP.DANGER.setpoint", 0.1),
+                        ("alarms.LOW_GAP.DANGER.latching", False)):
+        (r,) = drv.set_params(node.fqn, {name: value})
+        assert not r.successful and "weakens protection" in r.reason, (name, r.reason)
+    (r,) = drv.set_params(node.fqn, {"alarms.LOW_GAP.DANGER.setpoint": 0.3})  # more severe
+    assert r.successful, r.reason
+    res = _call(drv, ShelveAlarm, f"{NSG}/seal/alarm/shelve", alarm_id="LOW_GAP.DANGER",
+                duration_s=60.0, operator_name="mallory")
+    assert not res.success and "DANGER cannot be shelved" in res.message, res.message
+    res = _call(drv, ShelveAlarm, f"{NSG}/seal/alarm/shelve", alarm_id="LOW_GAP.ALERT",
+                duration_s=60.0, operator_name="jo")
+    assert res.success, res.message
+    res = _call(drv, AcknowledgeAlarm, f"{NSG}/seal/alarm/acknowledge", alarm_id="all",
+                operator_name="jo")
+    assert res.success, res.message
+    assert drv.spin_until(lambda: "MODEL_FAULT.ALERT.state_file" not in _standing(drv, NSG),
+                          10.0)
+    out = node.output()
+    assert "operator shelve: alarm_id='LOW_GAP.DANGER', operator='mallory'" in out, out[-3000:]
+    assert "operator acknowledge: alarm_id='all', operator='jo'" in out
+    assert "parameter change: 'alarms.LOW_GAP.DANGER.enabled'=False: refused" in out
+
+
+def test_a_huge_alarm_id_is_not_echoed_back(guard):
+    """Issue 14 degraded: a 1 MB alarm_id is refused with a short answer and a short log."""
+    from seal_monitor_msgs.srv import AcknowledgeAlarm
+
+    node, drv, _ = guard
+    res = _call(drv, AcknowledgeAlarm, f"{NSG}/seal/alarm/acknowledge",
+                alarm_id="X" * 1_000_000, operator_name="o" * 100_000)
+    assert not res.success and len(res.message) < 4096, len(res.message)
+    assert "1000000 characters" in res.message
+    assert drv.spin_until(lambda: "operator acknowledge: alarm_id='XXX" in node.output(), 10.0)
+    assert max(len(ln) for ln in node.output().splitlines()) < 5000
+
+
+def _refused_start(tmp, params: dict, name: str) -> tuple[int, str]:
+    p = NodeProc(tmp, params, dict(os.environ), ns=f"/{name}", name=name)
+    try:
+        rc = p.proc.wait(timeout=120)
+    except Exception:
+        p.stop(signal.SIGKILL)
+        return -1, p.output()
+    return rc, p.output()
+
+
+def test_a_second_node_on_the_same_state_file_refuses_naming_the_first(guard, tmp_path):
+    """Issue 14 item 5: the state file is locked; a second holder refuses to start (exit 2)
+    naming the first (pid and node name)."""
+    node, drv, folder = guard
+    rc, out = _refused_start(tmp_path, {"preset": "n370", "seal_id": GUARD,
+                                        "use_angle": False,
+                                        "state_file": str(folder / f"{GUARD}.json")}, "second")
+    assert rc == 2, out[-3000:]
+    assert f"pid {node.proc.pid}" in out and "/guard/seal_monitor" in out, out[-3000:]
+    assert node.alive()
+
+
+def test_a_fifo_as_state_file_is_refused_without_hanging(tmp_path):
+    """Issue 14 item 7: a FIFO at the state file's path never blocks start-up."""
+    fifo = tmp_path / "fifo.json"
+    os.mkfifo(fifo)
+    rc, out = _refused_start(tmp_path, {"preset": "n370", "seal_id": "ff",
+                                        "use_angle": False, "state_file": str(fifo)}, "fifo")
+    assert rc == 2 and "not a regular file" in out, out[-3000:]
+    assert "Traceback" not in out
+
+
+def test_sim_time_without_clock_is_diagnosed_and_alarmed(tmp_path):
+    """Issue 14 item 3: on sim time with no /clock the node says so in /diagnostics (ERROR,
+    published from a steady timer) and raises SENSOR_FAULT.DANGER.clock; /clock coming
+    clears it."""
+    node = NodeProc(tmp_path, {"preset": "n370", "seal_id": "nc", "use_angle": False,
+                               "use_sim_time": True, "clock_timeout_s": 1.0,
+                               "diagnostics_period_s": 0.5, "state_file": "none"},
+                    dict(os.environ), ns="/noclock")
+    drv = Driver("noclock_driver")
+    try:
+        drv.watch("/noclock")
+        drv.watch_diagnostics()
+        drv.wait_node_outputs("/noclock")
+        aid = "SENSOR_FAULT.DANGER.clock"
+        assert drv.spin_until(lambda: aid in _standing(drv, "/noclock")
+                              and _standing(drv, "/noclock")[aid].active, 60.0), (
+            _standing(drv, "/noclock"), node.output()[-2000:])
+        assert drv.spin_until(lambda: (d := drv.diag("nc")) is not None and d[0] == 2
+                              and "no /clock" in d[1], 10.0), drv.diag("nc")
+        assert "no /clock" in drv.diag("nc")[2]["clock_error"]
+        t = 500.0
+        while not drv.spin_until(lambda: not _standing(drv, "/noclock").get(aid).active, 0.1):
+            t += 0.1
+            drv.clock(t)
+            assert t < 560.0, "the clock fault did not return"
+    finally:
+        drv.close()
+        rc = node.stop()
+    assert rc == 0, node.output()[-3000:]

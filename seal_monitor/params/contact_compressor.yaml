@@ -28,10 +28,18 @@
     max_latency_s: 2.0
     # Period of /diagnostics, node clock [s]
     diagnostics_period_s: 1.0
-    # File keeping latched and unacknowledged alarms across restarts (written atomically).
-    # Empty: $ROS_HOME/seal_monitor/<seal_id>.json (ROS_HOME defaults to ~/.ros; a temp dir if
-    # not writable); 'none': no state file
+    # File keeping latched and unacknowledged alarms across restarts (written atomically,
+    # locked, HMAC-keyed). Empty: $ROS_HOME/seal_monitor/<namespace>/<seal_id>.json (ROS_HOME
+    # defaults to ~/.ros; a temp dir if not writable); a folder: <folder>/<seal_id>.json;
+    # 'none': no state file
     state_file: ""
+    # With use_sim_time: no /clock for this long (steady clock) is a SENSOR_FAULT DANGER on
+    # channel 'clock', and /diagnostics says so [s]
+    clock_timeout_s: 10.0
+    # Allow run-time changes that weaken protection (disable an alarm, a less severe DANGER
+    # setpoint, a longer DANGER on-delay, an unlatched DANGER, shelving a DANGER, switching
+    # use_sim_time); false refuses them
+    allow_runtime_weakening: false
     axial:
       # axial probe sign: 1.0, or -1.0 for a probe mounted the other way round
       sign: 1.0

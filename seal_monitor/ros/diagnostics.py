@@ -16,7 +16,7 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
-from ..twin.diagnostics import DiagnosticTask, compose, standard_tasks
+from ..twin.diagnostics import ERROR, CompositeTask, DiagnosticTask, compose, standard_tasks
 from ..twin.monitor import SealMonitor
 from .messages import fill
 
@@ -73,12 +73,36 @@ class NodeDiagnostics:
         self.callback_max_s = 0.0
         return values
 
-    def tasks(self, state_file: str, state_file_error: str) -> list[DiagnosticTask]:
-        """The tasks of one array: the twin layer's standard ones with the node's values."""
-        return standard_tasks(self.values(state_file, state_file_error))
+    def tasks(self, state_file: str, state_file_error: str, clock_problem: str = ""
+              ) -> list[DiagnosticTask]:
+        """The tasks of one array: the twin layer's standard ones with the node's values
+        (and, when the node clock has a problem, an ERROR in the twin's status)."""
+        tasks = standard_tasks(self.values(state_file, state_file_error))
+        for task in tasks:
+            if isinstance(task, CompositeTask) and task.name == "twin":
+                task.tasks.append(_ClockTask(clock_problem))
+        return tasks
 
-    def array(self, t_s: float, state_file: str, state_file_error: str) -> DiagnosticArray:
+    def array(self, t_s: float, state_file: str, state_file_error: str,
+              clock_problem: str = "") -> DiagnosticArray:
         """The DiagnosticArray stamped ``t_s`` [s, node clock]; starts a new window."""
         return diagnostic_array(compose(self._monitor, t_s, self._node_name,
-                                        self.tasks(state_file, state_file_error),
+                                        self.tasks(state_file, state_file_error,
+                                                   clock_problem),
                                         reset_window=True))
+
+
+class _ClockTask:
+    """The node clock's health in the twin's status: ``clock_error`` ("" when fine); ERROR
+    when there is one (sim time without /clock: nothing is judged)."""
+
+    name = "clock"
+
+    def __init__(self, problem: str) -> None:
+        self.problem = problem
+
+    def run(self, snap: Any, stat: Any) -> None:
+        """The clock's value (and the ERROR)."""
+        if self.problem:
+            stat.merge_summary(ERROR, self.problem)
+        stat.add("clock_error", self.problem)

@@ -43,7 +43,7 @@ from seal_monitor_msgs.msg import AlarmState, GapPrediction, SealAlarm, Waveform
 
 from ..physics.presets import PresetError, list_presets
 from ..twin import outputs
-from ..twin.alarms import AlarmEvent, StandingAlarms
+from ..twin.alarms import AlarmEvent, AlarmKind, AlarmLevel, StandingAlarms
 from ..twin.feed import MonitorFeed
 from ..twin.monitor import MonitorConfig, MonitorOutput, SealMonitor, load_spec
 from ..twin.names import (
@@ -60,7 +60,7 @@ from ..twin.names import (
 from .diagnostics import NodeDiagnostics
 from .errors import StartupError
 from .messages import fill, samples, stamp_s
-from .params import SEAL_ID_RE, NodeParameters
+from .params import SEAL_ID_RE, USE_SIM_TIME, WEAKENING_PARAM, NodeParameters
 from .qos import node_profiles
 from .services import AlarmServices
 from .state_file import AlarmStateFile, resolve_state_file
@@ -76,6 +76,9 @@ EXIT_BAD_CONFIG = 2
 #: Environment variable (tests only): comma-separated measurement times [s] at which the
 #: twin's state is made non-finite, to exercise MODEL_FAULT handling in a live node.
 INJECT_ENV = "SEAL_MONITOR_INJECT_MODEL_FAULT_AT"
+CLOCK_WATCH_PERIOD_S = 0.25  # [s] steady clock: the sim-time watchdog
+#: The alarm of a node on sim time that has no /clock: it has no time to judge anything by.
+CLOCK_FAULT = (AlarmKind.SENSOR_FAULT, AlarmLevel.DANGER, "clock")
 
 
 class SealMonitorNode(Node):
@@ -100,9 +103,14 @@ class SealMonitorNode(Node):
         )
         self.monitor = self._build_monitor(gv("preset"), gv("seal_file"), cfg)
         self._params.declare_alarms(self.monitor)
-        self._state_file = resolve_state_file(gv("state_file"), seal_id)
-        self._store = AlarmStateFile(self._state_file, self.monitor.alarms, self.get_logger())
-        self._store.restore()
+        self._state_file = resolve_state_file(gv("state_file"), seal_id, self.get_namespace())
+        self._store = AlarmStateFile(self._state_file, self.monitor.alarms, self.get_logger(),
+                                     owner=self.get_fully_qualified_name())
+        try:
+            lost = self._store.restore(self._clock_s() or time.time())
+        except BaseException:
+            self._store.release()
+            raise
         self.feed = MonitorFeed(self.monitor, self)
         rel = gv("qos.reliability")
         qos = node_profiles(gv("qos.depth"), rel)
@@ -119,13 +127,21 @@ class SealMonitorNode(Node):
                 Waveform, ANGLE_TOPIC, lambda msg, info: self._on_block("angle", msg, info),
                 qos.inputs)
         self._alarm_services = AlarmServices(self, self.monitor.alarms, self._meas_now,
-                                             self._publish_answer)
+                                             self._publish_answer,
+                                             allow_weakening=bool(gv(WEAKENING_PARAM)))
         self._diag = NodeDiagnostics(self.monitor, self.get_fully_qualified_name(), rel,
                                      t_wall0)
         self.create_timer(float(gv("diagnostics_period_s")), self._on_diagnostics)
         self.create_timer(TICK_PERIOD_S, self._on_tick)
-        self.create_timer(WORK_PERIOD_S, self._on_work, clock=Clock(
-            clock_type=ClockType.STEADY_TIME))
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(WORK_PERIOD_S, self._on_work, clock=steady)
+        self._clock_timeout_s = float(gv("clock_timeout_s"))
+        self._diag_period_s = float(gv("diagnostics_period_s"))
+        self._clock_zero_since: float | None = None  # [s, monotonic] sim time reads 0 since
+        self._clock_fault = False
+        self._steady_diag_at = 0.0  # [s, monotonic] last /diagnostics from the watchdog
+        self.create_timer(CLOCK_WATCH_PERIOD_S, self._on_clock_watch, clock=steady)
+        self.feed.emit_events(lost)
         self.feed.publish_state(force=True)
         self._params.start(self.feed.publish_state)
         self.get_logger().info(
@@ -277,8 +293,55 @@ class SealMonitorNode(Node):
     def _on_diagnostics(self) -> None:
         def run() -> None:
             self.pub_diag.publish(self._diag.array(self._clock_s(), self._state_file,
-                                                   self._store.error))
+                                                   self._store.error, self._clock_problem()))
         self._timed(run)
+
+    def _clock_problem(self) -> str:
+        """What is wrong with the node clock ("" when fine)."""
+        if not self._clock_fault:
+            return ""
+        return (f"{USE_SIM_TIME} is true but no /clock for {self._clock_timeout_s:g} s: the "
+                "node has no time (staleness is not judged, shelving does not expire)")
+
+    def _on_clock_watch(self) -> None:
+        """Steady clock: on sim time with no /clock (the ROS clock reads 0) for
+        ``clock_timeout_s``, raise SENSOR_FAULT.DANGER.clock and publish /diagnostics from
+        here (the node-clock timer does not run); /clock coming clears it."""
+        def run() -> None:
+            sim = bool(self.get_parameter(USE_SIM_TIME).value)
+            zero = sim and self._clock_s() == 0.0
+            now = time.monotonic()
+            if not zero:
+                self._clock_zero_since = None
+                if self._clock_fault:
+                    self._set_clock_fault(False, "/clock received")
+                return
+            if self._clock_zero_since is None:
+                self._clock_zero_since = now
+            if not self._clock_fault and now - self._clock_zero_since >= self._clock_timeout_s:
+                self._set_clock_fault(True, self._clock_problem_text())
+            if self._clock_fault and now - self._steady_diag_at >= self._diag_period_s:
+                self._steady_diag_at = now
+                self._on_diagnostics()
+        self._timed(run)
+
+    def _clock_problem_text(self) -> str:
+        self._clock_fault = True
+        return f"clock: {self._clock_problem()}"
+
+    def _set_clock_fault(self, active: bool, text: str) -> None:
+        self._clock_fault = active
+        alarms = self.monitor.alarms
+        t = self._meas_now() if not active else (
+            alarms.now_s if math.isfinite(alarms.now_s) else 0.0)
+        kind, level, channel = CLOCK_FAULT
+        if active:  # (rclpy refuses two severities from one call site)
+            self.get_logger().error(text)
+        else:
+            self.get_logger().info(text)
+        events = alarms.set_state(kind, level, active, t, text, channel=channel)
+        self.feed.emit_events(events)
+        self.feed.publish_state()
 
     # -------------------------------------------------------------- shutdown
     def shutdown(self) -> None:
@@ -288,6 +351,14 @@ class SealMonitorNode(Node):
             self.feed.publish_state(force=True)
         except Exception:  # the context may already be shutting down
             pass
+        self._store.release()
+
+    def destroy_node(self) -> None:
+        """Destroy the node and give its state file's lock up."""
+        store = getattr(self, "_store", None)
+        if store is not None:
+            store.release()
+        super().destroy_node()
 
 
 class _StopDuringStartup(BaseException):

@@ -9,7 +9,11 @@ whole by the alarm manager: the validation tries them on a scratch manager holdi
 setpoints, so the real one is changed only once rclpy has accepted the set.
 
 Model parameters (``runtime=False``) are read once at start; a change at run time is refused.
-docs/node.md has the table.
+So is, unless ``allow_runtime_weakening`` was true at start, a run-time change that weakens
+protection (:func:`weakening_problem`): taking an alarm out of service, moving a DANGER
+setpoint to the less severe side, lengthening a DANGER's on-delay, un-latching a DANGER, and
+switching the clock (``use_sim_time``). Every change requested after start is logged with
+what it carried (values cut short) and the answer. docs/node.md has the table.
 """
 
 from __future__ import annotations
@@ -29,14 +33,16 @@ from rcl_interfaces.msg import (
 )
 from rclpy.node import Node
 
-from ..twin.alarms import AlarmKind, AlarmManager
+from ..twin.alarms import AlarmKind, AlarmLevel, AlarmManager
+from ..twin.alarms.manage import clip_text
 from ..twin.monitor import ChannelConfig, SealMonitor
 from ..twin.names import DEFAULT_PRESET, DIAG_PERIOD_S
 from .errors import StartupError
 from .qos import RELIABILITY_CHOICES
 
 __all__ = ["Param", "PARAMS", "PARAM_BY_NAME", "ALARM_FIELDS", "SEAL_ID_RE",
-           "NodeParameters", "apply_alarm_changes"]
+           "NodeParameters", "apply_alarm_changes", "weakening_problem", "WEAKENING_PARAM",
+           "USE_SIM_TIME"]
 
 #: A valid ``seal_id``.
 SEAL_ID_RE = re.compile(r"^[A-Za-z0-9_\-]{1,64}$")
@@ -48,6 +54,10 @@ ALARM_FIELDS = (("setpoint", -1e9, 1e9), ("deadband", 0.0, 1e9), ("on_delay_s", 
 ALARM_FLAGS = ("latching", "enabled")
 #: Run-time parameters that are fields of :class:`MonitorConfig` of the same name [s].
 _CONFIG_FIELDS = ("stale_s", "reinit_gap_s", "channel_skew_s", "max_latency_s")
+#: The start-up parameter that lets run-time changes weaken protection.
+WEAKENING_PARAM = "allow_runtime_weakening"
+#: rclpy's clock parameter.
+USE_SIM_TIME = "use_sim_time"
 
 
 @dataclass(frozen=True)
@@ -150,8 +160,15 @@ PARAMS: tuple[Param, ...] = (
     Param("diagnostics_period_s", DIAG_PERIOD_S, "Period of /diagnostics, node clock [s]",
           0.05, 60.0),
     Param("state_file", "", "File keeping latched and unacknowledged alarms across restarts "
-          "(written atomically). Empty: $ROS_HOME/seal_monitor/<seal_id>.json (ROS_HOME "
-          "defaults to ~/.ros; a temp dir if not writable); 'none': no state file"),
+          "(written atomically, locked, HMAC-keyed). Empty: $ROS_HOME/seal_monitor/<namespace>/"
+          "<seal_id>.json (ROS_HOME defaults to ~/.ros; a temp dir if not writable); a folder: "
+          "<folder>/<seal_id>.json; 'none': no state file"),
+    Param("clock_timeout_s", 10.0, "With use_sim_time: no /clock for this long (steady "
+          "clock) is a SENSOR_FAULT DANGER on channel 'clock', and /diagnostics says so [s]",
+          0.1, 3600.0),
+    Param(WEAKENING_PARAM, False, "Allow run-time changes that weaken protection (disable an "
+          "alarm, a less severe DANGER setpoint, a longer DANGER on-delay, an unlatched "
+          "DANGER, shelving a DANGER, switching use_sim_time); false refuses them"),
 )
 PARAM_BY_NAME = {p.name: p for p in PARAMS}
 
@@ -196,6 +213,37 @@ def _refused(reason: str) -> SetParametersResult:
     return SetParametersResult(successful=False, reason=reason)
 
 
+def weakening_problem(mgr: AlarmManager, changes: list[AlarmChange]) -> str | None:
+    """Why these setpoint changes weaken protection, or None: an alarm taken out of service,
+    a DANGER setpoint moved to the less severe side (higher for a high alarm, lower for
+    LOW_GAP), a longer DANGER on-delay, a DANGER no longer latching."""
+    sps = mgr.setpoints
+    for aid, fld, v in changes:
+        sp = sps.get(aid)
+        if sp is None:
+            continue
+        old = getattr(sp, fld, None)
+        why = ""
+        if fld == "enabled" and old and not v:
+            why = "takes the alarm out of service"
+        elif sp.level == AlarmLevel.DANGER:
+            if fld == "setpoint" and sp.direction in ("high", "low") and (
+                    (v > old) if sp.direction == "high" else (v < old)):
+                why = f"moves the DANGER setpoint to the less severe side ({old!r} -> {v!r})"
+            elif fld == "on_delay_s" and v > old:
+                why = f"lengthens the DANGER on-delay ({old!r} -> {v!r} s)"
+            elif fld == "latching" and old and not v:
+                why = "un-latches a DANGER"
+        if why:
+            return (f"alarms.{aid}.{fld}: refused: the change {why}, which weakens "
+                    f"protection; start the node with {WEAKENING_PARAM}:=true to allow it")
+    return None
+
+
+def _carried(params: list[Any]) -> str:
+    return ", ".join(f"{clip_text(p.name, 64)}={clip_text(p.value)}" for p in params)
+
+
 class NodeParameters:
     """The node's parameters: declares them on ``node`` and installs the validation
     (``on_set``) and application (``post_set``) callbacks.
@@ -208,6 +256,7 @@ class NodeParameters:
     def __init__(self, node: Node) -> None:
         self._node = node
         self._monitor: SealMonitor | None = None
+        self.allow_weakening = False
         self._on_alarms_changed: Callable[[], None] = lambda: None
         self.started = False
         #: alarm parameter name -> (setpoint id, field)
@@ -266,6 +315,7 @@ class NodeParameters:
         """From now on refuse model parameters and apply run-time ones;
         ``on_alarms_changed`` runs after a setpoint change was applied."""
         self._on_alarms_changed = on_alarms_changed
+        self.allow_weakening = bool(self.value(WEAKENING_PARAM))
         self.started = True
 
     def _split(self, params: list[Any]) -> tuple[list[AlarmChange], list[tuple[str, Any]]]:
@@ -281,8 +331,25 @@ class NodeParameters:
 
     # ------------------------------------------------------------ callbacks
     def validate(self, params: list[Any]) -> SetParametersResult:
-        """``on_set_parameters`` callback: accept or refuse (with the reason); no effect."""
+        """``on_set_parameters`` callback: accept or refuse (with the reason); no effect
+        beyond a log line of what was asked and the answer (after start)."""
+        res = self._validate(params)
+        if self.started:
+            log = self._node.get_logger()
+            if res.successful:
+                log.info(f"parameter change: {_carried(params)}: accepted")
+            else:
+                log.warning(f"parameter change: {_carried(params)}: refused: {res.reason}")
+        return res
+
+    def _validate(self, params: list[Any]) -> SetParametersResult:
         for prm in params:
+            if (prm.name == USE_SIM_TIME and self.started and not self.allow_weakening
+                    and prm.value != self.value(USE_SIM_TIME)):
+                return _refused(
+                    f"{USE_SIM_TIME} cannot be switched at run time (the clock would stop: "
+                    "no staleness watchdog, no /diagnostics); restart the node with the new "
+                    f"value, or start it with {WEAKENING_PARAM}:=true")
             spec = PARAM_BY_NAME.get(prm.name)
             if spec is not None:
                 why = spec.problem(prm.value)
@@ -297,7 +364,12 @@ class NodeParameters:
                 if isinstance(v, float) and not math.isfinite(v):
                     return _refused(f"{prm.name} must be finite")
         if self.started and self._monitor is not None:
-            err = alarm_change_problem(self._monitor.alarms, self._split(params)[0])
+            changes = self._split(params)[0]
+            if not self.allow_weakening:
+                err = weakening_problem(self._monitor.alarms, changes)
+                if err:
+                    return _refused(err)
+            err = alarm_change_problem(self._monitor.alarms, changes)
             if err:
                 return _refused(err)
         return SetParametersResult(successful=True)
