@@ -1,5 +1,7 @@
 """A node started with a bad configuration refuses to start: one line naming the offending
-parameter or seal-file key, exit status 2, no traceback. The cases run in parallel."""
+parameter or seal-file key, exit status 2, no traceback. The cases run in parallel, at most
+:data:`PARALLEL` at once (nine at once failed on a loaded machine, issue 14): each process is
+waited for until it exits (its own event), never for a fixed time."""
 
 from __future__ import annotations
 
@@ -13,6 +15,11 @@ from seal_monitor.twin.monitor import load_spec
 from test_node import VENV_BIN
 
 pytestmark = pytest.mark.ros
+
+#: Node processes started at once (the machine has 2 cores shared with other work).
+PARALLEL = 3
+#: How long one refusing node may take, from its own start [s] (a loaded machine).
+EXIT_TIMEOUT_S = 120
 
 
 def _seal_file(tmp, name: str, edit) -> str:
@@ -47,23 +54,32 @@ def test_bad_configurations_are_refused_naming_the_key(ros_env, tmp_path):
     }
     for i, (name, (edit, key)) in enumerate(seal_files.items()):
         cases[name] = ([f"seal_file:={_seal_file(tmp_path, f'seal{i}', edit)}"], key)
-    procs = {}
-    for name, (params, _) in cases.items():
+    env = dict(ros_env, ROS_HOME=str(tmp_path / "ros_home"))
+
+    def start(params: list[str]) -> subprocess.Popen:
         args = [str(VENV_BIN / "seal-monitor"), "node", "--ros-args"]
         for p in params:
             args += ["-p", p]
-        env = dict(ros_env, ROS_HOME=str(tmp_path / "ros_home"))
-        procs[name] = subprocess.Popen(args, env=env, stdout=subprocess.PIPE,
-                                       stderr=subprocess.PIPE, text=True,
-                                       stdin=subprocess.DEVNULL)
-    results = {}
-    for name, p in procs.items():
+        return subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                text=True, stdin=subprocess.DEVNULL)
+
+    def finish(p: subprocess.Popen) -> tuple[int | None, str]:
         try:
-            out, err = p.communicate(timeout=120)
+            out, err = p.communicate(timeout=EXIT_TIMEOUT_S)
         except subprocess.TimeoutExpired:
             p.kill()
             out, err = p.communicate()
-        results[name] = (p.returncode, out + err)
+        return p.returncode, out + err
+
+    results: dict[str, tuple[int | None, str]] = {}
+    todo = list(cases)
+    running: dict[str, subprocess.Popen] = {}
+    while todo or running:
+        while todo and len(running) < PARALLEL:
+            name = todo.pop(0)
+            running[name] = start(cases[name][0])
+        oldest = next(iter(running))  # started first: the first expected to exit
+        results[oldest] = finish(running.pop(oldest))
     for name, (_, key) in cases.items():
         rc, text = results[name]
         assert rc == 2, (name, rc, text)
