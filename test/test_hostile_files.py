@@ -20,8 +20,10 @@ from seal_monitor.bags.write import write_scenario_bag
 from seal_monitor.physics.presets import PRESET_DIR, PresetError, load_seal_file
 
 CLI = [sys.executable, "-m", "seal_monitor.cli"]
-#: Address space of a CLI run [bytes]: analyze needs about 1.3 GB virtual here.
+#: Address space of a CLI run [bytes] (analyze runs within 1 GiB here).
 MEMORY_LIMIT = 3 << 30
+#: For the decompression bombs [bytes]: analyze runs in 1 GiB here; 1 GiB decompressed fails.
+BOMB_MEMORY_LIMIT = 3 << 29
 
 
 def _limit_memory() -> None:
@@ -148,3 +150,146 @@ def test_seal_file_that_is_not_a_small_regular_file_is_refused(kind, tmp_path):
     p = cli("presets", "--check", str(path), timeout=20)
     err = assert_one_line(p, 1, "seal_file", words)
     assert len(err.strip().splitlines()) == 1, err
+
+
+# -- 3. decompression bombs ------------------------------------------------------------------
+def zeros_frame(size: int, *, content_size: bool = True) -> bytes:
+    """A zstd frame of ``size`` zero bytes (1 GiB: 32 KB), compressed in 1 MiB steps; its
+    header states the size or (``content_size`` false) not."""
+    import zstandard
+
+    cctx = zstandard.ZstdCompressor(level=1, write_content_size=content_size)
+    obj = cctx.compressobj(size=size if content_size else -1)
+    block = bytes(1 << 20)
+    parts = [obj.compress(block) for _ in range(size >> 20)]
+    return b"".join([*parts, obj.flush()])
+
+
+def write_bomb_mcap(small_bag: Path, out: Path, frame: bytes, declared: int) -> Path:
+    """An mcap of ``small_bag``'s messages in small zstd chunks, the second chunk's data
+    replaced by ``frame`` and its declared uncompressed size by ``declared`` [bytes]."""
+    from mcap import writer as mcap_writer
+    from mcap.reader import make_reader
+
+    src = next(small_bag.glob("*.mcap"))
+    with src.open("rb") as f:
+        items = list(make_reader(f).iter_messages())
+    calls = [0]
+    real_compress, real_chunk = mcap_writer.zstandard.compress, mcap_writer.Chunk
+
+    def compress(data: bytes) -> bytes:
+        calls[0] += 1
+        return frame if calls[0] == 2 else real_compress(data)
+
+    def chunk(**kw):
+        if calls[0] == 2 and kw["data"] is frame:
+            kw["uncompressed_size"] = declared
+        return real_chunk(**kw)
+
+    mcap_writer.zstandard.compress, mcap_writer.Chunk = compress, chunk
+    try:
+        with out.open("wb") as f:
+            w = mcap_writer.Writer(f, chunk_size=12000,
+                                   compression=mcap_writer.CompressionType.ZSTD)
+            w.start(profile="ros2", library="test")
+            schemas: dict[int, int] = {}
+            channels: dict[int, int] = {}
+            for schema, channel, msg in items:
+                if schema.id not in schemas:
+                    schemas[schema.id] = w.register_schema(schema.name, schema.encoding,
+                                                           schema.data)
+                if channel.id not in channels:
+                    channels[channel.id] = w.register_channel(
+                        channel.topic, channel.message_encoding, schemas[schema.id],
+                        dict(channel.metadata))
+                w.add_message(channels[channel.id], msg.log_time, msg.data, msg.publish_time)
+            w.finish()
+    finally:
+        mcap_writer.zstandard.compress, mcap_writer.Chunk = real_compress, real_chunk
+    assert calls[0] >= 4
+    return out
+
+
+@pytest.fixture(scope="module")
+def gib_frame() -> bytes:
+    return zeros_frame(1 << 30)
+
+
+@pytest.mark.parametrize("variant", ["declares_4_GiB", "declares_1_MiB_holds_1_GiB"])
+def test_decompression_bomb_chunk_is_reported_damaged_and_the_rest_analysed(
+        variant, small_bag, tmp_path, gib_frame):
+    if variant == "declares_4_GiB":
+        # no size in the frame header: the mcap library allocates the declared size
+        frame, declared = zeros_frame(1 << 20, content_size=False), 4 << 30
+    else:
+        frame, declared = gib_frame, 1 << 20
+    bag = write_bomb_mcap(small_bag, tmp_path / "bomb.mcap", frame, declared)
+    assert bag.stat().st_size < 200_000
+    p = subprocess.run(
+        [*CLI, "analyze", str(bag), "--preset", "nc63", "--no-angle", "--json"],
+        capture_output=True, text=True, timeout=60, stdin=subprocess.DEVNULL,
+        preexec_fn=lambda: resource.setrlimit(resource.RLIMIT_AS, (BOMB_MEMORY_LIMIT,) * 2))
+    err = assert_one_line(p, 3, "damaged", "uncompressed")
+    import json
+
+    doc = json.loads(p.stdout)
+    assert doc["damaged"] and doc["blocks"] > 0, doc
+    assert any("uncompressed" in x["reason"] for x in doc["lost"]), doc["lost"]
+    assert "MemoryError" not in err
+
+
+def _read_bag_in_subprocess(path: Path) -> subprocess.CompletedProcess:
+    code = (
+        "import sys\n"
+        "from seal_monitor.bags import BagSource, BagCorrupt\n"
+        "with BagSource(sys.argv[1]) as src:\n"
+        "    n = 0\n"
+        "    try:\n"
+        "        for _ in src.messages(): n += 1\n"
+        "    except BagCorrupt as err:\n"
+        "        print('LOST', err)\n"
+        "    print('READ', n)\n"
+    )
+    return subprocess.run(
+        [sys.executable, "-c", code, str(path)], capture_output=True, text=True, timeout=60,
+        stdin=subprocess.DEVNULL,
+        preexec_fn=lambda: resource.setrlimit(resource.RLIMIT_AS, (BOMB_MEMORY_LIMIT,) * 2))
+
+
+def test_per_message_zstd_bomb_is_a_lost_message(tmp_path, gib_frame):
+    """A bag with per-message zstd whose one message holds 1 GiB of zeros (32 KB)."""
+    from rosbags.rosbag2 import CompressionFormat, CompressionMode, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    path = tmp_path / "msgbomb"
+    w = Writer(path, version=9)
+    w.set_compression(CompressionMode.MESSAGE, CompressionFormat.ZSTD)
+    with w:
+        conn = w.add_connection("/chatter", "std_msgs/msg/String", typestore=ts)
+        for i in range(3):
+            msg = ts.types["std_msgs/msg/String"](data=f"hello {i}")
+            w.write(conn, 1000 + i, ts.serialize_cdr(msg, "std_msgs/msg/String"))
+    # replace the second message's compressed bytes by the bomb (sqlite3 storage)
+    import sqlite3
+
+    db = next(path.glob("*.db3"))
+    con = sqlite3.connect(db)
+    con.execute("UPDATE messages SET data = ? WHERE timestamp = 1001", (gib_frame,))
+    con.commit()
+    con.close()
+    p = _read_bag_in_subprocess(path)
+    assert "Traceback" not in p.stderr, p.stderr[-2000:]
+    assert "READ 2" in p.stdout and "message decompresses to more than" in p.stdout, p.stdout
+
+
+def test_zstd_file_bomb_is_read_to_a_bound(tmp_path, small_bag, gib_frame):
+    """A ``.mcap.zstd`` file of a real mcap followed by 1 GiB of zeros (33 KB)."""
+    import zstandard
+
+    mcap = next(small_bag.glob("*.mcap")).read_bytes()
+    path = tmp_path / "bomb.mcap.zstd"
+    path.write_bytes(zstandard.compress(mcap) + gib_frame)
+    p = _read_bag_in_subprocess(path)
+    assert "Traceback" not in p.stderr, p.stderr[-2000:]
+    assert "READ 15" in p.stdout and "decompresses to more than" in p.stdout, p.stdout

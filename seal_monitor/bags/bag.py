@@ -46,6 +46,11 @@ from .storage_base import (
 
 __all__ = ["Bag"]
 
+#: A zstd-compressed storage file is decompressed (to a temporary file) to at most
+#: ``ZSTD_FILE_RATIO`` times its size, and at least :data:`MIN_ZSTD_FILE_LIMIT_BYTES`.
+ZSTD_FILE_RATIO = 64
+MIN_ZSTD_FILE_LIMIT_BYTES = 256 << 20
+
 
 class Bag:
     """One bag as the user named it: a rosbag2 directory, a storage file or a ROS 1 bag."""
@@ -242,12 +247,21 @@ class Bag:
                 file.name[: -len(".zstd")] if file.name.endswith(".zstd") else file.name
             )
             try:
+                limit = max(MIN_ZSTD_FILE_LIMIT_BYTES, ZSTD_FILE_RATIO * file.stat().st_size)
                 with (
                     file.open("rb") as src,
                     zstd.open(src, "rb") as zin,
                     readable.open("wb") as out,
                 ):
-                    shutil.copyfileobj(zin, out)
+                    written = 0
+                    while block := zin.read(min(1 << 20, limit + 1 - written)):
+                        out.write(block)
+                        written += len(block)
+                        if written > limit:
+                            out.truncate(limit)
+                            msg = (f"it decompresses to more than {limit} bytes, "
+                                   f"{ZSTD_FILE_RATIO} times its size (decompression bomb?)")
+                            raise ValueError(msg)
             except Exception as err:  # a damaged compressed file: read what came out
                 self.lost.append(
                     LostData(

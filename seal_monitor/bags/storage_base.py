@@ -29,12 +29,19 @@ __all__ = [
     "MCAP_MAGIC",
     "ROS1_MAGIC",
     "SQLITE_MAGIC",
+    "CHUNK_RATIO",
+    "MAX_CHUNK_BYTES",
+    "MIN_CHUNK_LIMIT_BYTES",
     "MAX_CUSTOM_DATA_BYTES",
+    "MAX_MESSAGE_BYTES",
     "MAX_METADATA_BYTES",
     "SUFFIX_STORAGE",
     "MessageFile",
     "Raw",
     "StoredTopic",
+    "bounded_decompress",
+    "check_chunk_size",
+    "chunk_size_limit",
     "clean_custom_data",
     "custom_data_from_file",
     "embedded_metadata",
@@ -52,6 +59,16 @@ _ZSTD_MAGIC = b"\x28\xb5\x2f\xfd"
 MAX_METADATA_BYTES = 16 << 20
 #: Largest ``custom_data`` accepted (keys and values together) [characters].
 MAX_CUSTOM_DATA_BYTES = 1 << 20
+
+#: Decompression bombs: a chunk may declare at most ``CHUNK_RATIO`` times its file's size
+#: uncompressed, at least :data:`MIN_CHUNK_LIMIT_BYTES` and never more than
+#: :data:`MAX_CHUNK_BYTES` [bytes] (rosbag2 writes chunks of about 1 MiB).
+CHUNK_RATIO = 64
+MIN_CHUNK_LIMIT_BYTES = 64 << 20
+MAX_CHUNK_BYTES = 256 << 20
+#: Largest message decompressed from a bag with per-message zstd [bytes] (a Waveform block of
+#: ``max_block_samples`` is 1.6 MB).
+MAX_MESSAGE_BYTES = 64 << 20
 
 #: Storage of a file by its suffix.
 SUFFIX_STORAGE = {".mcap": "mcap", ".db3": "sqlite3", ".bag": "ros1"}
@@ -105,7 +122,7 @@ class MessageFile:
         if not self.message_zstd:
             return data
         try:
-            return zstd.decompress(data)
+            return bounded_decompress(bytes(data), "zstd", MAX_MESSAGE_BYTES, what="message")
         except Exception as err:  # any decompression failure is a loss
             lost.append(
                 LostData(
@@ -119,6 +136,69 @@ class MessageFile:
                 )
             )
             return None
+
+
+def chunk_size_limit(file_size: int | None) -> int:
+    """Largest uncompressed chunk [bytes] accepted in a file of ``file_size`` bytes (``None``:
+    not known, the absolute limit)."""
+    if file_size is None:
+        return MAX_CHUNK_BYTES
+    return min(MAX_CHUNK_BYTES, max(MIN_CHUNK_LIMIT_BYTES, CHUNK_RATIO * file_size))
+
+
+def check_chunk_size(declared: int, file_size: int | None) -> None:
+    """ValueError when a chunk declares more uncompressed bytes than
+    :func:`chunk_size_limit` accepts (a decompression bomb, or a damaged header)."""
+    limit = chunk_size_limit(file_size)
+    if declared > limit:
+        of = "" if file_size is None else f" for a file of {file_size} bytes"
+        msg = (f"chunk declares {declared} bytes uncompressed, more than the {limit} "
+               f"accepted{of} (decompression bomb or damaged header): not decompressed")
+        raise ValueError(msg)
+
+
+def bounded_decompress(data: bytes, compression: str, declared: int,
+                       file_size: int | None = None, *, what: str = "chunk") -> bytes:
+    """A chunk's records: ``data`` decompressed (``zstd``, ``lz4`` or ``""``: stored), never
+    more than its ``declared`` uncompressed size [bytes] produced, however the compressed data
+    or its frame header lie; ValueError when it would be more, or the declared size is more
+    than :func:`check_chunk_size` accepts. Memory: the declared size, never more.
+    ``what`` names it in the message (``chunk``, ``message``)."""
+    check_chunk_size(declared, file_size)
+    if compression == "":
+        return data
+    if compression == "zstd":
+        import zstandard
+
+        reader = zstandard.ZstdDecompressor().stream_reader(data, read_across_frames=True)
+        read = reader.read
+    elif compression == "lz4":
+        import lz4.frame
+
+        dec = lz4.frame.LZ4FrameDecompressor()
+        pending = [data]  # the input, given once; the decompressor keeps what it did not use
+
+        def read(n: int) -> bytes:
+            if dec.eof:
+                return b""
+            return dec.decompress(pending.pop() if pending else b"", max_length=n)
+    else:
+        msg = f"unsupported chunk compression {compression!r}"
+        raise ValueError(msg)
+    parts: list[bytes] = []
+    total = 0
+    while True:
+        part = read(min(1 << 20, declared + 1 - total))
+        if not part:
+            break
+        parts.append(part)
+        total += len(part)
+        if total > declared:
+            msg = (f"{what} decompresses to more than the {declared} bytes uncompressed "
+                   f"{'it declares' if what == 'chunk' else 'accepted'} (decompression bomb "
+                   "or damaged data): not decompressed")
+            raise ValueError(msg)
+    return b"".join(parts)
 
 
 def sniff(path: Path) -> str | None:

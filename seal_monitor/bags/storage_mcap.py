@@ -2,8 +2,11 @@
 
 - :class:`McapLibFile` reads an mcap file chunk by chunk, checking each chunk's CRC and skipping
   corrupt chunks (rosbags' reader stops at the first); without a usable summary (a truncated
-  file) it scans the file's records. It reads what rosbags cannot open (no footer, a profile
-  other than ``ros2``) and the rest of a file rosbags stopped in.
+  file) it scans the file's records. A chunk is decompressed to at most the size it declares,
+  and that size is capped against the file's (:func:`.storage_base.check_chunk_size`): a
+  decompression bomb is a corrupt chunk, never an allocation of its declared size. It reads
+  what rosbags cannot open (no footer, a profile other than ``ros2``) and the rest of a file
+  rosbags stopped in.
 - :class:`McapStorageWriter` is the mcap storage plugin of the rosbag2 writer
   (:class:`.write.BagWriter`): rosbags' writer writes metadata.yaml, the ``mcap`` library the
   file, with the chunk CRCs rosbags' own mcap writer leaves at 0 ("not computed").
@@ -30,7 +33,7 @@ from rosbags.rosbag2 import CompressionMode
 
 from .errors import LostData
 from .qos import parse_recorded_qos
-from .storage_base import MessageFile, Raw, StoredTopic
+from .storage_base import MessageFile, Raw, StoredTopic, bounded_decompress
 
 __all__ = ["McapLibFile", "McapStorageWriter"]
 
@@ -52,6 +55,21 @@ def _chunk_message_count(f: Any, index: Any, size: int) -> tuple[int | None, tup
     except Exception:  # the count is informative only
         return None, channels
     return total, channels
+
+
+def _breakup(chunk: Chunk, file_size: int) -> list[Any]:
+    """A chunk's records, its CRC checked; decompressed with :func:`.bounded_decompress` (the
+    mcap library would allocate the size the chunk declares, and decompress without bound)."""
+    raw = bounded_decompress(chunk.data, chunk.compression, chunk.uncompressed_size, file_size)
+    stored = Chunk(
+        message_start_time=chunk.message_start_time,
+        message_end_time=chunk.message_end_time,
+        uncompressed_size=len(raw),
+        uncompressed_crc=chunk.uncompressed_crc,
+        compression="",
+        data=raw,
+    )
+    return breakup_chunk(stored, validate_crc=True)
 
 
 class McapLibFile(MessageFile):
@@ -214,7 +232,7 @@ class McapLibFile(MessageFile):
                 yield "message", rec
             elif isinstance(rec, Chunk):
                 try:
-                    inner = breakup_chunk(rec, validate_crc=True)
+                    inner = _breakup(rec, self.size)
                 except Exception as err:  # a corrupt chunk: skip it
                     reason = f"corrupt chunk ({type(err).__name__}: {err})"
                     problem(reason, rec.message_start_time, rec.message_end_time)
@@ -331,7 +349,7 @@ class McapLibFile(MessageFile):
                         msg = "no chunk record at its indexed offset"
                         raise ValueError(msg)
                     chunk = Chunk.read(ReadDataStream(io.BytesIO(record[9:])))
-                    inner = breakup_chunk(chunk, validate_crc=True)
+                    inner = _breakup(chunk, self.size)
                 except Exception as err:  # a corrupt chunk: skip it, report it
                     count, cids = _chunk_message_count(f, ci, self.size)
                     topics = tuple(

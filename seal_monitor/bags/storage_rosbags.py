@@ -16,11 +16,21 @@ from typing import Any
 
 from rosbags.rosbag1 import Reader as Reader1
 from rosbags.rosbag2 import Reader as Reader2
+from rosbags.rosbag2 import storage_mcap as rosbags_mcap
 
 from .errors import LostData
 from .qos import connection_qos
-from .storage_base import MessageFile, Raw, StoredTopic
+from .storage_base import MessageFile, Raw, StoredTopic, bounded_decompress, check_chunk_size
 from .storage_mcap import McapLibFile
+
+# rosbags decompresses an mcap chunk without bound (``zstd.decompress(data)``), whatever size
+# it declares: its table of chunk decompressors is given bounded ones (at most the declared
+# size, which is capped; a bomb raises ValueError, and the chunk is read as corrupt by the
+# mcap library, which reports it). rosbags calls them as ``DECOMPRESSORS[c](data, size)``.
+for _name in ("zstd", "lz4"):
+    if _name in rosbags_mcap.DECOMPRESSORS:
+        rosbags_mcap.DECOMPRESSORS[_name] = (
+            lambda data, size, _c=_name: bounded_decompress(data, _c, size))
 
 __all__ = ["Reader1", "Reader2", "RosbagsFile"]
 
@@ -59,6 +69,15 @@ class RosbagsFile(MessageFile):
         """Open the file and list its topics (rosbags' connections merged by topic and type)."""
         self.reader = Reader1(self.path) if self.storage == "ros1" else Reader2(self.path)
         self.reader.open()
+        if self.storage == "mcap":
+            size = self.path.stat().st_size
+            for storage in getattr(self.reader, "storages", ()):
+                for chunk in getattr(storage, "chunks", ()):
+                    try:
+                        check_chunk_size(chunk.uncompressed_size, size)
+                    except ValueError as err:  # the mcap library reads the other chunks
+                        msg = f"chunk at byte {chunk.chunk_start_offset}: {err}"
+                        raise ValueError(msg) from None
         merged: dict[tuple[str, str], StoredTopic] = {}
         for c in self.reader.connections:
             if self.storage == "ros1":
