@@ -1004,3 +1004,27 @@ def test_single_zstd_compressed_mcap_file(tmp_path):
         assert src.bags[0].compression == "zstd file"
         got = concat(list(src.messages(topics=["rotor/angle"])))
     assert np.array_equal(got, expected_channels(sc)[1])
+
+
+def test_waveform_of_another_layout_with_trailing_bytes_is_refused(tmp_path):
+    """issue 14: an mcap without definitions whose Waveform has another field layout (here a
+    scale, a count and a fixed float64[400]) would decode as an empty 1 Hz block with 3.2 KB
+    left over: refused, counted as lost with the reason, never accepted."""
+    store = get_typestore(Stores.ROS2_JAZZY)
+    other = ("std_msgs/Header header\nfloat64 scale\nuint32 flags\nfloat64[400] data\n")
+    store.register(get_types_from_msg(other, WAVEFORM))
+    cls = store.types[WAVEFORM]
+    hdr, tim = store.types["std_msgs/msg/Header"], store.types["builtin_interfaces/msg/Time"]
+    with Writer(tmp_path / "bag", version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        conn = writer.add_connection("/w", WAVEFORM, msgdef="",
+                                     rihs01=own_typestore().hash_rihs01(WAVEFORM))
+        for i in range(3):
+            msg = cls(header=hdr(stamp=tim(sec=i, nanosec=0), frame_id="probe"), scale=1.0,
+                      flags=0, data=np.arange(400, dtype=np.float64))
+            writer.write(conn, i * 10**9 + 5, bytes(store.serialize_cdr(msg, WAVEFORM)))
+    with BagSource(tmp_path / "bag") as src:
+        msgs = list(src.messages(msgtype="Waveform", on_corrupt="record"))
+        err = src.corruption
+    assert msgs == []
+    assert err is not None and err.lost[0].messages == 3
+    assert "3204 trailing bytes" in err.lost[0].reason

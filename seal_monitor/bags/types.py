@@ -12,6 +12,7 @@
 from __future__ import annotations
 
 import re
+import struct
 import sys
 from collections.abc import Iterable, Mapping
 from functools import lru_cache
@@ -252,6 +253,7 @@ class Decoder:
     def __init__(self, project: Typestore) -> None:
         self.project = project
         self._stores: dict[tuple[str, str, str], Typestore | Exception] = {}
+        self._waveform_ok: dict[int, bool] = {}  # id(store): lays Waveform out as ours
 
     def store_for(self, conn: StoredTopic) -> Typestore:
         """The typestore to decode ``conn`` with; raises BagTypeMismatch when impossible."""
@@ -350,18 +352,109 @@ class Decoder:
             raise ValueError(msg)
         return store
 
-    @staticmethod
-    def decode(store: Typestore, conn: StoredTopic, raw: Any) -> Any:
-        """The message of ``raw`` (CDR or ROS 1 bytes of ``conn``) decoded with ``store``."""
+    def decode(self, store: Typestore, conn: StoredTopic, raw: Any) -> Any:
+        """The message of ``raw`` (CDR or ROS 1 bytes of ``conn``) decoded with ``store``.
+
+        CDR bytes left after the message are refused (:class:`BagTypeMismatch`: another
+        field layout, e.g. a bag without definitions recorded with another Waveform) beyond
+        :data:`CDR_SLACK_BYTES` of alignment slack, which rclpy's ``serialize_message`` can
+        leave after a trailing empty sequence. A little-endian ``Waveform`` of the project's
+        layout is decoded by :func:`_decode_waveform` (the same message, ~5x faster)."""
         if conn.serialization == "ros1":
             return store.deserialize_ros1(raw, conn.msgtype)
+        if conn.msgtype == WAVEFORM and self._project_waveform(store):
+            msg = _decode_waveform(store, raw)
+            if msg is not None:
+                return msg
         try:
             return store.deserialize_cdr(raw, conn.msgtype)
         except Exception as err:
             if "size mismatch" not in str(err):
                 raise
-            # rclpy's serialize_message leaves slack bytes after some sequences: decode leniently.
-            msgdef = store.get_msgdef(conn.msgtype)
-            func = msgdef.deserialize_cdr_le if raw[1] else msgdef.deserialize_cdr_be
-            message, _pos = func(memoryview(raw)[4:], 0, msgdef.cls, store)
-            return message
+        # rclpy's serialize_message leaves slack bytes after some sequences: decode leniently,
+        # up to CDR_SLACK_BYTES. More is another layout: when the bag's stored definition is
+        # what does not fit (an old bag's stub), the project's own definition of the type may.
+        message, extra, pos = _decode_lenient(store, conn.msgtype, raw)
+        if extra > CDR_SLACK_BYTES and store is not self.project:
+            if conn.msgtype in self.project.fielddefs:
+                try:
+                    ours = _decode_lenient(self.project, conn.msgtype, raw)
+                except Exception:
+                    ours = None
+                if ours is not None and ours[1] <= CDR_SLACK_BYTES:
+                    return ours[0]
+        if extra > CDR_SLACK_BYTES:
+            msg = (
+                f"{conn.topic}: {extra} trailing bytes after the {pos} bytes of a "
+                f"{conn.msgtype} (recorded with another field layout?)"
+            )
+            raise BagTypeMismatch(
+                msg, topic=conn.topic, expected=conn.msgtype, found=f"{extra} trailing bytes"
+            )
+        return message
+
+    def _project_waveform(self, store: Typestore) -> bool:
+        """Whether ``store`` lays out ``Waveform`` (and its header) as the project does."""
+        key = id(store)
+        ok = self._waveform_ok.get(key)
+        if ok is None:
+            ok = store is self.project or (
+                WAVEFORM in store.fielddefs
+                and _fields_of(store, WAVEFORM) == _fields_of(self.project, WAVEFORM)
+            )
+            self._waveform_ok[key] = ok
+        return ok
+
+
+def _decode_lenient(store: Typestore, msgtype: str, raw: Any) -> tuple[Any, int, int]:
+    """(message, bytes left after it, bytes it took) of CDR ``raw``, whatever is left."""
+    msgdef = store.get_msgdef(msgtype)
+    func = msgdef.deserialize_cdr_le if raw[1] else msgdef.deserialize_cdr_be
+    message, pos = func(memoryview(raw)[4:], 0, msgdef.cls, store)
+    return message, len(raw) - 4 - pos, pos
+
+
+#: Bytes a CDR message may have after its last field (rclpy's slack: up to 7 after an empty
+#: trailing ``float64[]``, and a whole 8-byte unit in a test bag); more is refused.
+CDR_SLACK_BYTES = 8
+
+_HEAD = struct.Struct("<iII")  # header.stamp.sec, .nanosec, frame_id length (with its NUL)
+_RATE_SIZE = struct.Struct("<dI")  # sample_rate_hz (8-aligned), samples count
+
+
+def _decode_waveform(store: Typestore, raw: Any) -> Any | None:
+    """A little-endian CDR ``Waveform`` (header, float64 sample_rate_hz, float64[] samples)
+    decoded straight from ``raw``: the same message object rosbags' decoder makes (samples a
+    read-only float64 view of the bytes), or ``None`` for anything irregular (big-endian,
+    not ``bytes``, bad lengths, no string terminator, more than :data:`CDR_SLACK_BYTES`
+    left), which the general decoder then handles or refuses."""
+    if type(raw) is not bytes or len(raw) < 4 + _HEAD.size or raw[1] != 1 or _BIG_ENDIAN:
+        return None
+    sec, nanosec, length = _HEAD.unpack_from(raw, 4)
+    end = 4 + _HEAD.size + length  # after the string
+    if length < 1 or end > len(raw) or raw[end - 1] != 0:
+        return None
+    try:
+        frame_id = raw[4 + _HEAD.size:end - 1].decode()
+    except UnicodeDecodeError:
+        return None
+    pos = 4 + ((end - 4 + 7) & -8)  # sample_rate_hz, 8-aligned in the CDR body
+    if pos + _RATE_SIZE.size > len(raw):
+        return None
+    rate, size = _RATE_SIZE.unpack_from(raw, pos)
+    pos += _RATE_SIZE.size
+    if size:
+        pos = 4 + ((pos - 4 + 7) & -8)
+    stop = pos + 8 * size
+    if stop > len(raw) or len(raw) - stop > CDR_SLACK_BYTES or size > store.max_sequence_length:
+        return None
+    samples = np.frombuffer(raw, dtype=np.float64, count=size, offset=pos)
+    types = store.types
+    return types[WAVEFORM](
+        types["std_msgs/msg/Header"](types["builtin_interfaces/msg/Time"](sec, nanosec), frame_id),
+        rate,
+        samples,
+    )
+
+
+_BIG_ENDIAN = sys.byteorder != "little"
