@@ -30,14 +30,15 @@ import numpy as np
 
 from .results import AlarmEpisode, AnalysisResult, Spectrum, Zoom
 
-__all__ = ["write_report", "fmt_value", "fmt_um"]
+__all__ = ["write_report", "fmt_value", "fmt_um", "matplotlib_agg"]
 
 _LEVEL_COLOURS = {"ALERT": "#f0a020", "DANGER": "#d62728"}
 _DPI = 110
 
 
-def _matplotlib() -> Any:
-    """Import matplotlib with a writable config dir even when HOME is not writable."""
+def matplotlib_agg() -> Any:
+    """matplotlib's ``Figure`` and Agg canvas classes, imported with a writable config dir even
+    when HOME is not writable (a plant PC's service account, CI)."""
     if "MPLCONFIGDIR" not in os.environ:
         home = os.environ.get("HOME", "")
         cfg = Path(home) / ".config" if home else None
@@ -76,7 +77,7 @@ def _t(x: float | None) -> str:
 
 
 def _new_fig(width: float = 10.0, height: float = 4.6) -> Any:
-    figure_cls, canvas_cls = _matplotlib()
+    figure_cls, canvas_cls = matplotlib_agg()
     fig = figure_cls(figsize=(width, height), dpi=_DPI, layout="constrained")
     canvas_cls(fig)
     return fig

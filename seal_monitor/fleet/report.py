@@ -25,12 +25,12 @@ import json
 import math
 import os
 import re
-import tempfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ..bags.report import matplotlib_agg
 from .engine import FleetRun
 from .table import (
     FLEET_SCHEMA,
@@ -144,29 +144,12 @@ def _result_name(seal_id: str, bag: str) -> str:
     return f"{_safe(seal_id or 'no_seal')}/{_safe(Path(bag).name)}-{digest}.json"
 
 
-def _matplotlib() -> Any:
-    """matplotlib's Figure and Agg canvas, with a writable config dir even without a HOME."""
-    if "MPLCONFIGDIR" not in os.environ:
-        home = os.environ.get("HOME", "")
-        cfg = Path(home) / ".config" if home else None
-        if not (cfg and (os.access(cfg, os.W_OK) or (not cfg.exists()
-                                                     and os.access(home, os.W_OK)))):
-            os.environ["MPLCONFIGDIR"] = tempfile.mkdtemp(prefix="seal_monitor_mpl_")
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    return Figure, FigureCanvasAgg
-
-
 def _when(t_s: float) -> _dt.datetime:
     return _dt.datetime.fromtimestamp(t_s, tz=_dt.UTC)
 
 
 def _trend_figure(trend: Sequence[Mapping[str, Any]], path: Path) -> None:
-    figure_cls, canvas_cls = _matplotlib()
+    figure_cls, canvas_cls = matplotlib_agg()
     fig = figure_cls(figsize=(9, 7.5), dpi=_DPI)
     canvas_cls(fig)
     axes = fig.subplots(3, 1, sharex=True)
@@ -194,7 +177,7 @@ def _trend_figure(trend: Sequence[Mapping[str, Any]], path: Path) -> None:
 
 
 def _risk_figure(ranked: Sequence[SealRisk], path: Path) -> None:
-    figure_cls, canvas_cls = _matplotlib()
+    figure_cls, canvas_cls = matplotlib_agg()
     from matplotlib.patches import Patch
 
     n = max(len(ranked), 1)
