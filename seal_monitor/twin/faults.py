@@ -16,7 +16,7 @@ import numpy as np
 
 from .alarms import AlarmEvent, AlarmKind, AlarmLevel, AlarmManager, make_alarm_id
 from .config import MonitorConfig
-from .inputs import ANGLE, AXIAL, ChannelStats, InputChecks
+from .inputs import ANGLE, AXIAL, ChannelStats, InputChecks, is_time
 
 __all__ = ["ALERT", "ANGLE_FAULTS", "AXIAL_FAULTS", "DANGER", "MODEL_FAULTS", "Faults"]
 
@@ -49,6 +49,7 @@ class Faults:
         self._fault_ids: dict[FaultKey, tuple[set[str], str]] = {}
         self._fault_gen = 0  # increases on every change of a reason set
         self._quiet_seen: dict[tuple, tuple] = {}  # see quiet
+        self.start_ref: float | None = None  # clock [s] of the first tick (start-up inhibit)
         # per channel: (measurement time [s] the samples began to be identical, their value)
         self.flat = {AXIAL: (math.nan, math.nan), ANGLE: (math.nan, math.nan)}
 
@@ -107,6 +108,27 @@ class Faults:
             elif self.has(sf, level, ch, reason):
                 ev += self.set(sf, level, ch, reason, False, t0, f"{ch}: {reason} OK again")
         return ev
+
+    def never_fed(self, now_s: float, clock_s: float | None) -> list[AlarmEvent]:
+        """An axial channel that never received a block is Not-OK once the start-up
+        inhibit (``startup_inhibit_s``) has passed since the first tick: SENSOR_FAULT DANGER
+        stamped at the caller's clock clock_s [s] (measurement time ``now_s`` offline)."""
+        st = self.stats[AXIAL]
+        if st.blocks:
+            return []
+        ref = (float(clock_s) if clock_s is not None and is_time(clock_s)
+               else float(now_s) if is_time(now_s) else None)
+        if ref is None:
+            return []
+        if self.start_ref is None or ref < self.start_ref:
+            self.start_ref = ref
+        waited = ref - self.start_ref
+        sf = AlarmKind.SENSOR_FAULT
+        if waited <= self.config.startup_inhibit_s or self.has(sf, DANGER, AXIAL, "never"):
+            return []
+        st.last_problem = f"no axial data received in {waited:.1f} s since start-up"
+        return self.set(sf, DANGER, AXIAL, "never", True, ref,
+                        f"axial: never received data ({st.last_problem})")
 
     def quiet(self, keys: tuple[FaultKey, ...]) -> bool:
         """No reason stands behind these state alarms and none has its condition: clearing

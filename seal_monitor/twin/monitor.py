@@ -132,7 +132,6 @@ class SealMonitor:
         self.predictor = Predictor(self.timeline, self.align, self.driver, self.faults,
                                    self.alarms, self.notes, spec.model_type,
                                    self.closing_force_n)
-        self._start_ref: float | None = None  # clock [s] of the first tick (start-up inhibit)
         #: test hook: measurement times [s] at which the twin state is corrupted (NaN) so the
         #: engine fails there (fault-injection tests of MODEL_FAULT handling)
         self.inject_model_fault_at_s: list[float] = []
@@ -160,7 +159,6 @@ class SealMonitor:
         except Exception as exc:  # the real blocks will say it again
             self.notes.append(f"engine warm-up failed: {exc!r}")
 
-    # ------------------------------------------------------------------ properties
     @property
     def equilibrium_gap_m(self) -> float:
         """The twin's equilibrium gap [m]."""
@@ -182,21 +180,16 @@ class SealMonitor:
         return len(self.queue.items)
 
     def backlog_age_s(self, wall_now: float | None = None) -> float:
-        """Wall-clock age [s] of the oldest queued block not started (0 if none): the
-        processing backlog, a block waiting for its angle data included (it ages)."""
+        """Wall-clock age [s] of the oldest queued block not started, waiting or not."""
         now = time.monotonic() if wall_now is None else wall_now
         return self.queue.backlog_age_s(now)
 
     def note_source(self, channel: str, source: str) -> None:
-        """The publisher of the next block of ``channel`` (e.g. its GID as hex text, from
-        the transport's message info): blocks of two publishers on one channel are a
-        SENSOR_FAULT."""
+        """The publisher (e.g. a GID as text) of the next block of ``channel``."""
         self.inputs.note_source(channel, source)
 
     def note_sequence(self, channel: str, seq: int) -> None:
-        """The publication sequence number of the next block of ``channel`` (the
-        transport's message info): numbers going back again and again are two publishers
-        on one channel (SENSOR_FAULT)."""
+        """The publication sequence number (DDS message info) of the next block."""
         self.inputs.note_sequence(channel, seq)
 
     def measurement_now(self, clock_s: float) -> float:
@@ -341,17 +334,7 @@ class SealMonitor:
             st.samples_shed += n
             notes.append(f"load shed: block of {n} samples dropped")
             if math.isfinite(q.end_s):
-                # the twin continues after the shed data (a re-init); the samples lost
-                # before it (never arrived) are missing, counted from the stamps
-                tl = self.timeline
-                if tl.last_t is not None:
-                    dt = tl.last_dt or 1.0 / q.fs
-                    gap = q.t0 - (tl.last_t + dt)
-                    if 0.5 * dt < gap < self.config.max_missing_gap_s:
-                        st.samples_missing += int(round(gap / dt))
-                tl.last_t = q.end_s if tl.last_t is None else max(tl.last_t, q.end_s)
-                tl.last_dt = 1.0 / q.fs
-                tl.force_reinit = "load shed (processing fell behind)"
+                self.timeline.skip_shed(q.t0, q.end_s, q.fs, st)
         else:
             st.samples_block_rejected += n
             st.blocks_rejected += 1
@@ -479,12 +462,11 @@ class SealMonitor:
         angle_on = self.config.use_angle and self.align.buffer.seen
         for ch, t_est in tl.stale_channels(now_s, clock_s, self.stats, angle_on):
             level = DANGER if ch == AXIAL else ALERT
-            if ch == AXIAL:  # what is queued now arrived before: it is no data back
-                for q in self.queue.items:
-                    q.fresh = False
+            for q in self.queue.items if ch == AXIAL else ():
+                q.fresh = False  # queued now, so arrived before: no data back
             ev += self.faults.set(_SF, level, ch, "stale", True, t_est,
                                   f"{ch}: stale, {self.stats[ch].last_problem}")
-        ev += self._never_fed(now_s, clock_s)
+        ev += self.faults.never_fed(now_s, clock_s)
         if is_time(now_s):
             tl.meas_hint = max(tl.meas_hint, float(now_s))
             t = float(now_s)
@@ -497,31 +479,6 @@ class SealMonitor:
                 t = min(t, tl.last_t)
             ev += self.alarms.tick(t)
         return ev
-
-    def _never_fed(self, now_s: float, clock_s: float | None) -> list[AlarmEvent]:
-        """An axial channel that never received a block is Not-OK once the start-up
-        inhibit has passed since the first tick: SENSOR_FAULT stamped at the caller's clock
-        (measurement time ``now_s`` offline)."""
-        st = self.stats[AXIAL]
-        if st.blocks:
-            return []
-        ref = (float(clock_s) if clock_s is not None and is_time(clock_s)
-               else float(now_s) if is_time(now_s) else None)
-        if ref is None:
-            return []
-        if self._start_ref is None or ref < self._start_ref:
-            self._start_ref = ref
-        waited = ref - self._start_ref
-        if waited <= self.config.startup_inhibit_s or self.faults.has(
-                _SF, DANGER, AXIAL, "never"):
-            return []
-        st.last_problem = f"no axial data received in {waited:.1f} s since start-up"
-        return self.faults.set(_SF, DANGER, AXIAL, "never", True, ref,
-                               f"axial: never received data ({st.last_problem})")
-
-    def recover_if_stale_cleared(self) -> None:  # pragma: no cover - kept for API symmetry
-        """Nothing to do (kept for API symmetry)."""
-        return None
 
     # ------------------------------------------------------------------ reporting
     def diagnostics(self, reset_window: bool = False) -> dict[str, dict[str, Any]]:

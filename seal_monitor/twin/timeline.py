@@ -122,6 +122,19 @@ class Timeline:
                 c.bridge_z = np.interp(c.bridge_t, [self.last_t, t[0]], [last, first])
         return c
 
+    def skip_shed(self, t0: float, end: float, fs: float, st: ChannelStats) -> None:
+        """A block from t0 to end [s] at fs [Hz] was shed: the twin continues after it
+        (re-initialised); the samples lost before it (they never arrived) are counted
+        missing in st, from the stamps."""
+        if self.last_t is not None:
+            dt = self.last_dt or 1.0 / fs
+            gap = t0 - (self.last_t + dt)
+            if 0.5 * dt < gap < self.config.max_missing_gap_s:
+                st.samples_missing += int(round(gap / dt))
+        self.last_t = end if self.last_t is None else max(self.last_t, end)
+        self.last_dt = 1.0 / fs
+        self.force_reinit = "load shed (processing fell behind)"
+
     def fault_time(self, t_s: Any, alarms_now_s: float) -> float:
         """The time [s] to stamp a fault with: t_s if it is one, else the last sample's,
         else the alarms' current time, else 0."""
