@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from ..timefmt import iso_utc
 from .events import AlarmEvent
 from .setpoints import (
     _CHANNEL_RE,
@@ -570,7 +571,7 @@ class StateEvaluator:
         if raised:
             op = ">=" if cfg.direction == HIGH else "<="
             return (f"{name}: {q} {_fmt(value, cfg.unit)} {op} setpoint "
-                    f"{_fmt(cfg.setpoint, cfg.unit)} (condition since {a.since:.6f} s)")
+                    f"{_fmt(cfg.setpoint, cfg.unit)} (condition since {iso_utc(a.since)})")
         op = "<" if cfg.direction == HIGH else ">"
         return (f"{name} returned: {q} {_fmt(value, cfg.unit)} {op} "
                 f"{_fmt(cfg.return_threshold, cfg.unit)} for {cfg.off_delay_s:g} s")

@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from ..timefmt import iso_utc
 from .evaluate import AnalogEvaluator, StateEvaluator, _Alarm, _Proto
 from .events import AlarmEvent, AlarmRecord, ManagementResult, StandingAlarms
 from .setpoints import (
@@ -505,7 +506,7 @@ class AlarmManager(AnalogEvaluator, StateEvaluator, AlarmStore, Annunciator):
             a.operator = op
             init = self._fo_set()
             protos: list[_Proto] = []
-            note = f"shelved {'again ' if again else ''}for {d:g} s until {t + d:.3f} s"
+            note = f"shelved {'again ' if again else ''}for {d:g} s until {iso_utc(t + d)}"
             self._emit(a, EventType.SHELVED, t, protos, op, note + (f" by {op}" if op else ""))
             self._advance_now(t)
             events = self._finish(protos, init)

@@ -22,6 +22,7 @@ from collections.abc import Iterable, Mapping
 from typing import Any, Self
 
 from ..errors import TwinError
+from ..timefmt import iso_utc
 from .evaluate import _Alarm
 from .events import AlarmEvent, StandingAlarms, _jf, _pf
 from .setpoints import MAX_SHELVE_S, AlarmSetpoint, make_alarm_id, parse_alarm_id
@@ -385,7 +386,7 @@ def _check_times(parsed: list[dict[str, Any]], now: float, changed_t: float,
             if p["shelved_until_s"] > now + MAX_SHELVE_S * (1.0 + 1e-12):
                 raise StateFileError(
                     f"{aid}: shelved until {p['shelved_until_s']:.6g} s, more than "
-                    f"{MAX_SHELVE_S:g} s past the state's time {now:.6f} s (the shelving limit)")
+                    f"{MAX_SHELVE_S:g} s past the state's time {iso_utc(now)} (the shelving limit)")
 
 
 def _saved_setpoints(data: Mapping[str, Any]) -> dict[str, AlarmSetpoint]:
