@@ -6,7 +6,18 @@ same array into its result bag) run once per period and wrapped into
 As ``diagnostic_updater`` composes per-channel tasks into one status array, the node's array
 is :func:`~seal_monitor.twin.diagnostics.standard_tasks`: a status per input channel and one
 for the twin, into which this module's :meth:`NodeDiagnostics.values` (what only the node
-knows: state file, QoS, executor load, uptime) go as the twin's extra task.
+knows: state file, QoS, executor load, CPU, uptime) go as the twin's extra task.
+
+``cpu_s`` is the CPU time [s] of this seal's own executor callbacks (``time.thread_time()``
+around each: the input blocks' queueing and the twin's processing in the subscription and
+backlog callbacks, publishing the outputs, the staleness tick, the clock watchdog and
+/diagnostics itself) since the previous array;
+``cpu_percent`` is that over the wall time of the same window. It leaves out what runs
+outside the callbacks: the executor's wait and dispatch, DDS's own threads (discovery,
+receive), the deserialisation the executor does before calling a subscription, the alarm
+services and parameter callbacks (short, operator-driven), and start-up.
+With several seals in one process (``seal-monitor node --seals``) each seal's values are its
+own, so the sum over the seals is the process's callback CPU.
 """
 
 from __future__ import annotations
@@ -43,8 +54,9 @@ class NodeDiagnostics:
     """What the node adds to the twin's status, and the array once per period.
 
     ``t_wall0`` [s, monotonic] is when the node began to start (``uptime_s`` counts from
-    it); ``callback_max_s`` [s] is the longest executor callback since the last array (the node
-    records it with :meth:`record_callback`).
+    it); ``callback_max_s`` [s] is the longest executor callback since the last array and
+    ``cpu_s`` [s] the CPU time of the node's callbacks in that window (the node records both
+    with :meth:`record_callback`).
     """
 
     def __init__(self, monitor: SealMonitor, node_name: str, qos_reliability: str,
@@ -54,23 +66,34 @@ class NodeDiagnostics:
         self._qos_reliability = qos_reliability
         self._t_wall0 = t_wall0  # [s] monotonic clock when the node began to start
         self.callback_max_s = 0.0
+        self.cpu_s = 0.0  # [s] thread CPU time of the callbacks in the current window
+        self._window_t0 = time.monotonic()  # [s] when the current window began
 
-    def record_callback(self, duration_s: float) -> None:
-        """An executor callback took ``duration_s`` [s]."""
+    def record_callback(self, duration_s: float, cpu_s: float = 0.0) -> None:
+        """An executor callback took ``duration_s`` [s] of wall time and ``cpu_s`` [s] of
+        this thread's CPU time."""
         if duration_s > self.callback_max_s:
             self.callback_max_s = duration_s
+        if cpu_s > 0.0:
+            self.cpu_s += cpu_s
 
     def values(self, state_file: str, state_file_error: str) -> dict[str, Any]:
-        """The node's own values in the twin's status; starts a new ``callback_max_s``
-        window."""
+        """The node's own values in the twin's status; starts a new ``callback_max_s`` /
+        ``cpu_s`` window."""
+        now = time.monotonic()
+        window_s = now - self._window_t0
         values = {
             "state_file": state_file or "none",
             "state_file_error": state_file_error,
             "qos_reliability": self._qos_reliability,
             "callback_max_s": self.callback_max_s,
-            "uptime_s": time.monotonic() - self._t_wall0,
+            "cpu_s": self.cpu_s,
+            "cpu_percent": 100.0 * self.cpu_s / window_s if window_s > 0.0 else 0.0,
+            "uptime_s": now - self._t_wall0,
         }
         self.callback_max_s = 0.0
+        self.cpu_s = 0.0
+        self._window_t0 = now
         return values
 
     def tasks(self, state_file: str, state_file_error: str, clock_problem: str = ""

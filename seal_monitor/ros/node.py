@@ -65,8 +65,9 @@ from .qos import node_profiles
 from .services import AlarmServices
 from .state_file import AlarmStateFile, resolve_state_file
 
-__all__ = ["SealMonitorNode", "StartupError", "main", "WORK_BUDGET_S", "WORK_PERIOD_S",
-           "CHUNK_SAMPLES", "EXIT_BAD_CONFIG", "INJECT_ENV"]
+__all__ = ["SealMonitorNode", "StartupError", "main", "run_nodes", "startup_message",
+           "STARTUP_ERRORS", "NodeBuilder", "WORK_BUDGET_S", "WORK_PERIOD_S", "CHUNK_SAMPLES",
+           "EXIT_BAD_CONFIG", "INJECT_ENV"]
 
 WORK_BUDGET_S = 0.05  # [s] wall time of processing per executor callback
 WORK_PERIOD_S = 0.02  # [s] steady clock: the backlog timer
@@ -184,12 +185,15 @@ class SealMonitorNode(Node):
         return t if math.isfinite(t) else 0.0
 
     def _timed(self, fn: Callable[[], None]) -> None:
+        """Run one callback's work: never raises; its wall time and this thread's CPU time
+        go to /diagnostics (``callback_max_s``, ``cpu_s``)."""
         t0 = time.perf_counter()
+        c0 = time.thread_time()
         try:
             fn()
         except Exception as exc:  # a callback must never kill the node
             self.get_logger().error(f"callback failed: {exc!r}")
-        self._diag.record_callback(time.perf_counter() - t0)
+        self._diag.record_callback(time.perf_counter() - t0, time.thread_time() - c0)
 
     def _ingest(self, channel: str, msg: Waveform, info: Any = None) -> None:
         """Queue one block in the monitor (cheap: processing comes later, with a budget);
@@ -361,11 +365,16 @@ class SealMonitorNode(Node):
         super().destroy_node()
 
 
+#: What a node's constructor raises for a bad configuration (reported in one line, exit 2).
+STARTUP_ERRORS = (StartupError, PresetError, ParameterException,
+                  InvalidParameterValueException, InvalidParameterTypeException, ValueError)
+
+
 class _StopDuringStartup(BaseException):
     """SIGINT/SIGTERM while the node is still being set up."""
 
 
-def _startup_message(exc: BaseException) -> str:
+def startup_message(exc: BaseException) -> str:
     """One line naming the offending parameter and why it was refused."""
     text = str(exc)
     if isinstance(exc, ParameterException) and ": " in text:
@@ -392,6 +401,19 @@ def main(ros_args: list[str] | None = None) -> int:
     """Run the node until SIGINT/SIGTERM; writes the state file and exits 0. A bad
     configuration is reported in one line on stderr with exit status 2; a signal during
     start-up (the engine warm-up can take a while on a cold cache) ends it at once, exit 0."""
+    return run_nodes(ros_args or [], lambda nodes: nodes.append(SealMonitorNode()))
+
+
+#: Builds the process's nodes into the list it is given (so the ones built before a failure
+#: are destroyed); raises :class:`StartupError` (or a parameter error) when one cannot start.
+NodeBuilder = Callable[[list["SealMonitorNode"]], None]
+
+
+def run_nodes(ros_args: list[str], build: NodeBuilder) -> int:
+    """Initialise rclpy with ``ros_args``, build the nodes (``build``) and spin them in one
+    executor until SIGINT/SIGTERM; then each writes its state file; exit 0. A bad
+    configuration: one line on stderr, exit 2. A signal during start-up: exit 0 at once.
+    (:func:`main` runs one node; :mod:`.plant` runs several.)"""
     stop: list[int] = []
     starting = [True]
 
@@ -414,15 +436,15 @@ def main(ros_args: list[str] | None = None) -> int:
     sys.unraisablehook = unraisable
     holder: list[SealMonitorNode] = []
     try:
-        return _run(ros_args or [], stop, starting, holder)
+        return _run(ros_args, stop, starting, holder, build)
     except _StopDuringStartup:
         print(f"seal_monitor: stopped by {signal.Signals(stop[0]).name} while starting",
               file=sys.stderr)
         return 0
     finally:
         starting[0] = False
-        if holder:
-            holder[0].destroy_node()
+        for node in holder:
+            node.destroy_node()
         rclpy.try_shutdown()
         for s, h in old.items():
             signal.signal(s, h)
@@ -430,7 +452,7 @@ def main(ros_args: list[str] | None = None) -> int:
 
 
 def _run(ros_args: list[str], stop: list[int], starting: list[bool],
-         holder: list[SealMonitorNode]) -> int:
+         holder: list[SealMonitorNode], build: NodeBuilder) -> int:
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
 
@@ -441,21 +463,26 @@ def _run(ros_args: list[str], stop: list[int], starting: list[bool],
         print(f"seal_monitor: cannot start: {exc}", file=sys.stderr)
         return EXIT_BAD_CONFIG
     try:
-        node = SealMonitorNode()
-    except (StartupError, PresetError, ParameterException, InvalidParameterValueException,
-            InvalidParameterTypeException, ValueError) as exc:
-        print(f"seal_monitor: cannot start: {_startup_message(exc)}", file=sys.stderr)
+        build(holder)
+    except STARTUP_ERRORS as exc:
+        print(f"seal_monitor: cannot start: {startup_message(exc)}", file=sys.stderr)
         return EXIT_BAD_CONFIG
-    holder.append(node)
     starting[0] = False
     executor = SingleThreadedExecutor()
-    executor.add_node(node)
+    for node in holder:
+        executor.add_node(node)
     _freeze_startup_objects()
     while not stop and rclpy.ok():
         try:
             executor.spin_once(timeout_sec=0.1)
         except ExternalShutdownException:
             break
-    node.get_logger().info(f"stopping on {signal.Signals(stop[0]).name if stop else 'shutdown'}")
-    node.shutdown()
+    for node in holder:  # each writes its state file, whatever another one does
+        try:
+            node.get_logger().info(
+                f"stopping on {signal.Signals(stop[0]).name if stop else 'shutdown'}")
+            node.shutdown()
+        except Exception as exc:
+            print(f"seal_monitor: {node.get_fully_qualified_name()}: shutdown failed: "
+                  f"{exc!r}", file=sys.stderr)
     return 0

@@ -42,7 +42,7 @@ from .qos import RELIABILITY_CHOICES
 
 __all__ = ["Param", "PARAMS", "PARAM_BY_NAME", "ALARM_FIELDS", "SEAL_ID_RE",
            "NodeParameters", "apply_alarm_changes", "weakening_problem", "WEAKENING_PARAM",
-           "USE_SIM_TIME"]
+           "USE_SIM_TIME", "checked_value"]
 
 #: A valid ``seal_id``.
 SEAL_ID_RE = re.compile(r"^[A-Za-z0-9_\-]{1,64}$")
@@ -171,6 +171,41 @@ PARAMS: tuple[Param, ...] = (
           "DANGER, shelving a DANGER, switching use_sim_time); false refuses them"),
 )
 PARAM_BY_NAME = {p.name: p for p in PARAMS}
+
+def checked_value(name: str, value: Any) -> Any:
+    """``value`` (as a YAML file gives it) as parameter ``name`` takes it: an integer where a
+    double is wanted becomes a float; refused (:class:`StartupError` naming the parameter and
+    why) when its type is wrong or its own checks (:meth:`Param.problem`, the finite alarm
+    setpoints) refuse it. Alarm setpoint names are checked against the seal's setpoints only
+    when the node is built; any other name not in :data:`PARAMS` is refused."""
+    prm = PARAM_BY_NAME.get(name)
+    if name == USE_SIM_TIME:
+        want: type = bool
+    elif prm is not None:
+        want = type(prm.default)
+    else:
+        parts = name.split(".")
+        if len(parts) != 4 or parts[0] != "alarms":
+            raise StartupError(f"parameter {name}: not a parameter of the node")
+        if parts[3] in ALARM_FLAGS:
+            want = bool
+        elif parts[3] in (f for f, _, _ in ALARM_FIELDS):
+            want = float
+        else:
+            raise StartupError(f"parameter {name}: an alarm setpoint has no field "
+                               f"{parts[3]!r} (fields: "
+                               f"{', '.join([f for f, _, _ in ALARM_FIELDS] + list(ALARM_FLAGS))})")
+    if want is float and isinstance(value, int) and not isinstance(value, bool):
+        value = float(value)
+    if not isinstance(value, want) or (want is int and isinstance(value, bool)):
+        raise StartupError(f"parameter {name}: expected a {want.__name__}, got {value!r}")
+    if isinstance(value, float) and not math.isfinite(value):
+        raise StartupError(f"parameter {name}: must be finite, got {value!r}")
+    why = prm.problem(value) if prm is not None else None
+    if why:  # (it names the parameter)
+        raise StartupError(f"parameter {why}")
+    return value
+
 
 #: One alarm setpoint change: (setpoint id, field, value).
 AlarmChange = tuple[str, str, Any]
