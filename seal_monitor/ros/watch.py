@@ -1,95 +1,100 @@
-"""A live console for one or more seals: the standing alarms on start (latched topic), each
-alarm event as it arrives, and a line a second of gap statistics per seal
-(``seal-monitor watch``: :func:`run_watch`)."""
+"""A live console for one or more seals (``seal-monitor watch``: :func:`run_watch`).
+
+Two modes. On a terminal, a status screen redrawn in place (ANSI cursor home and clear, at
+most 100 columns, at most four redraws a second): per seal the newest data time and its age,
+gap min/mean/max, lift-off, margin to the contact line, the twin's status from /diagnostics
+and the standing alarms; below, the newest alarm events. For pipes (``--plain``, chosen
+when standard output is not a terminal), one line per event or period, each under 100
+columns. What is shown is rendered by the pure functions of :mod:`.watch_screen`.
+"""
 
 from __future__ import annotations
 
 import math
 import os
+import shutil
 import signal
 import sys
 import time
-from dataclasses import dataclass, field
+from collections import deque
 from typing import Any, TextIO
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from seal_monitor_msgs.msg import AlarmState, GapPrediction, SealAlarm
 
-from ..twin.alarms import AlarmKind
-from ..twin.names import ALARMS_TOPIC, GAP_TOPIC, STATE_TOPIC
+from ..twin.names import ALARMS_TOPIC, DIAG_TOPIC, GAP_TOPIC, NODE_NAME, STATE_TOPIC
 from .alarm_client import full_name
-from .messages import stamp_s
 from .qos import latched_profile, output_profile
+from .watch_screen import (
+    KIND_NAMES,
+    SealView,
+    format_alarm,
+    plain_alarm_line,
+    plain_gap_line,
+    plain_model_line,
+    plain_state_lines,
+    plain_twin_line,
+    render_screen,
+    screen_frame,
+    stamp_s,
+)
 
-__all__ = ["KIND_NAMES", "WATCH_NODE_NAME", "SealView", "Watcher", "format_alarm", "run_watch",
-           "stamp_s"]
+__all__ = ["KIND_NAMES", "REDRAW_PERIOD_S", "WATCH_NODE_NAME", "SealView", "Watcher",
+           "contact_line_for_model", "format_alarm", "run_watch", "stamp_s"]
 
 #: The console's node name (``_<pid>`` appended by :func:`run_watch`).
 WATCH_NODE_NAME = "seal_monitor_watch"
+#: Shortest time between two redraws of the screen [s].
+REDRAW_PERIOD_S = 0.25
+_EVENTS_KEPT = 50
+_HIDE_CURSOR, _SHOW_CURSOR = "\x1b[?25l", "\x1b[?25h"
 
-#: SealAlarm.kind -> its name (the alarm manager's table, not a copy).
-KIND_NAMES = {k.value: k.name for k in AlarmKind}
-
-
-def _num(x: float, scale: float = 1.0, fmt: str = ".3f") -> str:
-    return "nan" if not math.isfinite(x) else format(x * scale, fmt)
-
-
-def format_alarm(a: SealAlarm) -> str:
-    """One line for a SealAlarm (an event, or a standing record)."""
-    flags = ["ACTIVE" if a.active else "returned"]
-    flags.append("acked" if a.acknowledged else "UNACKED")
-    if a.latched:
-        flags.append("latched")
-    if a.shelved:
-        flags.append(f"shelved until {stamp_s(a.shelved_until):.3f} s")
-    if a.first_out:
-        flags.append("first-out")
-    unit = f" {a.unit}" if a.unit else ""
-    value = f" value {a.value:.6g}{unit} (setpoint {a.setpoint:.6g}{unit})" if a.unit else ""
-    return (f"{stamp_s(a.header.stamp):.6f} s  {a.alarm_id:<32} {' '.join(flags)}{value}"
-            f"  onset {stamp_s(a.onset):.6f} s  {a.text}")
+_CONTACT_LINES: dict[str, tuple[float, str]] = {}
 
 
-@dataclass
-class SealView:
-    """What the console knows of one seal."""
+def contact_line_for_model(model: str) -> tuple[float, str]:
+    """(contact line [m], "") of the preset that GapPrediction.model names ("n370
+    (three-mass)"), or (NaN, why) when no preset of that name loads (a seal file's model:
+    GapPrediction does not carry the line). Cached per model text; the first call loads the
+    model (about 1 s)."""
+    if model not in _CONTACT_LINES:
+        preset = model.split(" (", 1)[0].strip()
+        try:
+            from ..physics.chain import compile_chain
+            from ..physics.presets import build_model
+            from ..twin.monitor import load_spec
 
-    ns: str
-    blocks: int = 0
-    samples: int = 0
-    rejected: int = 0
-    gap_min_m: float = math.inf
-    gap_max_m: float = -math.inf
-    gap_sum_m: float = 0.0
-    gap_n: int = 0
-    last_stamp_s: float = math.nan
-    equilibrium_m: float = math.nan
-    model: str = ""
-    angle_used: bool = False
-    last_rx: float = math.nan  # wall clock (monotonic) of the last gap message
-    state: AlarmState | None = None
-    state_printed: bool = False
-    events: int = 0
-    lines: list[str] = field(default_factory=list)
-
-    def reset_window(self) -> None:
-        """Start a new statistics window."""
-        self.blocks = self.samples = self.rejected = self.gap_n = 0
-        self.gap_min_m, self.gap_max_m, self.gap_sum_m = math.inf, -math.inf, 0.0
+            line = float(compile_chain(build_model(load_spec(preset, ""))).contact_gap_m)
+            _CONTACT_LINES[model] = (line, "")
+        except Exception as exc:
+            why = f"no preset {preset!r}" if preset else "no model named"
+            _CONTACT_LINES[model] = (math.nan,
+                                     f"contact line unknown: {why}, {type(exc).__name__}")
+    return _CONTACT_LINES[model]
 
 
 class Watcher(Node):
-    """Subscribes seal/gap, seal/alarms and seal/alarm_state of each namespace and prints."""
+    """Subscribes seal/gap, seal/alarms and seal/alarm_state of each namespace and
+    /diagnostics, keeps a :class:`SealView` per seal and prints (screen or plain lines)."""
 
     def __init__(self, namespaces: list[str], out: TextIO | None = None,
-                 period_s: float = 1.0, name: str = WATCH_NODE_NAME) -> None:
+                 period_s: float = 1.0, name: str = WATCH_NODE_NAME,
+                 plain: bool = True) -> None:
         super().__init__(name)
         self.out = out or sys.stdout
-        self.views = {ns: SealView(ns) for ns in namespaces}
+        self.plain = plain
+        self.period_s = period_s
+        many = len(namespaces) > 1
+        self.views = {ns: SealView(ns, label=ns if many or ns not in ("", "/") else "seal")
+                      for ns in namespaces}
+        self._twin_names = {f"{full_name(ns, NODE_NAME)}: twin": ns for ns in namespaces}
+        self.events: deque[str] = deque(maxlen=_EVENTS_KEPT)
+        self.pending: list[str] = []
+        self._shown_model: dict[str, tuple[str, str]] = {}
         rel = output_profile()
         latched = latched_profile()
         for ns, view in self.views.items():
@@ -99,17 +104,23 @@ class Watcher(Node):
                                      lambda m, v=view: self._on_alarm(v, m), rel)
             self.create_subscription(AlarmState, full_name(ns, STATE_TOPIC),
                                      lambda m, v=view: self._on_state(v, m), latched)
+        self.create_subscription(DiagnosticArray, DIAG_TOPIC, self._on_diag, 10)
         self.started = False
-        self._timer = self.create_timer(period_s, self._on_period,
+        self.dirty = True
+        self._last_roll = time.monotonic()
+        self._last_draw = -math.inf
+        tick = min(period_s, REDRAW_PERIOD_S) if not plain else period_s
+        self._timer = self.create_timer(tick, self._on_tick,
                                         clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def say(self, text: str) -> None:
-        """Print one line on the console's output."""
+        """Print one line on the console's output (plain mode; kept for the screen's
+        pre-start messages)."""
         print(text, file=self.out, flush=True)
 
     def label(self, view: SealView) -> str:
         """How the seal is named in each line (its namespace; "seal" for a lone root one)."""
-        return view.ns if len(self.views) > 1 or view.ns not in ("", "/") else "seal"
+        return view.label
 
     # ---------------------------------------------------------------- discovery
     def found(self) -> list[str]:
@@ -122,93 +133,140 @@ class Watcher(Node):
         return all(v.state is not None for v in self.views.values())
 
     def start(self) -> None:
-        """Print the standing alarms of every seal (once), then go live."""
-        for view in self.views.values():
-            self._print_state(view)
+        """Print the standing alarms of every seal (plain) or the first screen, then go
+        live."""
+        if self.plain:
+            for view in self.views.values():
+                for line in plain_state_lines(view):
+                    self.say(line)
+        else:
+            self.out.write(_HIDE_CURSOR + "\x1b[2J")
         self.started = True
+        self.draw()
+
+    def stop(self) -> None:
+        """Leave the terminal as it was (cursor shown, below the last screen)."""
+        if self.started and not self.plain:
+            self.draw(force=True)
+            self.out.write(_SHOW_CURSOR + "\n")
+            self.out.flush()
 
     # ---------------------------------------------------------------- callbacks
-    def _print_state(self, view: SealView) -> None:
-        st = view.state
-        if st is None or view.state_printed:
-            return
-        view.state_printed = True
-        fo = f", first-out {st.first_out_alarm_id}" if st.first_out_alarm_id else ""
-        self.say(f"[{self.label(view)}] seal {st.seal_id}: {len(st.alarms)} standing "
-                 f"alarms{fo}")
-        for a in st.alarms:
-            self.say(f"[{self.label(view)}]   {format_alarm(a)}")
-
     def _on_state(self, view: SealView, msg: AlarmState) -> None:
-        view.state = msg
-        if self.started:
-            self._print_state(view)
+        first = view.state is None
+        view.on_state(msg)
+        self.dirty = True
+        if self.started and self.plain and first:
+            for line in plain_state_lines(view):
+                self.say(line)
 
     def _on_alarm(self, view: SealView, msg: SealAlarm) -> None:
         view.events += 1
-        if self.started:
-            self.say(f"[{self.label(view)}] ALARM {format_alarm(msg)}")
-        else:
-            view.lines.append(f"[{self.label(view)}] ALARM {format_alarm(msg)}")
+        line = plain_alarm_line(view.label, msg)
+        self.events.append(line)
+        self.dirty = True
+        if self.plain:
+            if self.started:
+                self.say(line)
+            else:
+                self.pending.append(line)
 
     def _on_gap(self, view: SealView, msg: GapPrediction) -> None:
-        view.blocks += 1
-        view.samples += len(msg.gap_m)
-        view.rejected += msg.samples_rejected
-        if math.isfinite(msg.gap_min_m):
-            view.gap_min_m = min(view.gap_min_m, msg.gap_min_m)
-            view.gap_max_m = max(view.gap_max_m, msg.gap_max_m)
-            n = len(msg.gap_m) - msg.samples_rejected
-            if n > 0 and math.isfinite(msg.gap_mean_m):
-                view.gap_sum_m += msg.gap_mean_m * n
-                view.gap_n += n
-        view.last_stamp_s = stamp_s(msg.header.stamp)
-        view.equilibrium_m = msg.gap_equilibrium_m
-        view.model = msg.model
-        view.angle_used = msg.angle_used
-        view.last_rx = time.monotonic()
+        view.on_gap(msg, time.monotonic())
+        self.dirty = True
 
-    def _on_period(self) -> None:
+    def _on_diag(self, msg: DiagnosticArray) -> None:
+        by_id = {v.seal_id: v for v in self.views.values() if v.seal_id}
+        now = time.monotonic()
+        for s in msg.status:
+            ns = self._twin_names.get(s.name)
+            view = self.views[ns] if ns is not None else None
+            if view is None and s.name.endswith(": twin"):
+                view = by_id.get(s.hardware_id)
+            if view is None:
+                continue
+            if view.on_twin_status(s.level, s.message, now):
+                self.dirty = True
+                if self.started and self.plain:
+                    self.say(plain_twin_line(view))
+
+    # ---------------------------------------------------------------- periodic
+    def _resolve_models(self) -> None:
+        for view in self.views.values():
+            if not view.model:
+                continue
+            view.contact_line_m, view.contact_note = contact_line_for_model(view.model)
+            key = (view.seal_id, view.model)
+            if self._shown_model.get(view.ns) != key:
+                self._shown_model[view.ns] = key
+                if self.plain and self.started:
+                    self.say(plain_model_line(view))
+
+    def _on_tick(self) -> None:
         if not self.started:
             return
-        for view in self.views.values():
-            for line in view.lines:
+        now = time.monotonic()
+        self._resolve_models()
+        if self.plain:
+            for line in self.pending:
                 self.say(line)
-            view.lines.clear()
-            lab = self.label(view)
-            standing = len(view.state.alarms) if view.state is not None else 0
-            if view.blocks == 0:
-                since = ("never" if math.isnan(view.last_rx)
-                         else f"for {time.monotonic() - view.last_rx:.1f} s")
-                self.say(f"[{lab}] no gap data {since}; standing alarms {standing}")
-                continue
-            mean = view.gap_sum_m / view.gap_n if view.gap_n else math.nan
-            mode = "axial+angle" if view.angle_used else "axial-only"
-            self.say(
-                f"[{lab}] t {view.last_stamp_s:.3f} s  gap min {_num(view.gap_min_m, 1e6)} "
-                f"mean {_num(mean, 1e6)} max {_num(view.gap_max_m, 1e6)} um "
-                f"(equilibrium {_num(view.equilibrium_m, 1e6)} um)  {view.blocks} blocks "
-                f"{view.samples} samples, {view.rejected} rejected  {mode}  "
-                f"standing alarms {standing}")
-            view.reset_window()
+            self.pending.clear()
+            for view in self.views.values():
+                self.say(plain_gap_line(view, view.roll(), now))
+            return
+        if now - self._last_roll >= self.period_s - 1e-3:
+            self._last_roll = now
+            for view in self.views.values():
+                view.roll()  # an empty period keeps the last window on screen (age shows it)
+            self.dirty = True
+        self.draw()
+
+    def draw(self, force: bool = False) -> None:
+        """Redraw the screen (screen mode) when something changed, at most every
+        REDRAW_PERIOD_S, and at least once a second (the data age)."""
+        if self.plain or not self.started:
+            return
+        now = time.monotonic()
+        due = self.dirty or now - self._last_draw >= 1.0
+        if not force and (not due or now - self._last_draw < REDRAW_PERIOD_S - 1e-3):
+            return
+        size = shutil.get_terminal_size((100, 40))
+        lines = render_screen(list(self.views.values()), now, list(self.events),
+                              wall_s=time.time(), width=size.columns, height=size.lines - 1)
+        self.out.write(screen_frame(lines))
+        self.out.flush()
+        self._last_draw = now
+        self.dirty = False
+
+
+def _use_plain(out: TextIO) -> bool:
+    try:
+        tty = out.isatty()
+    except (AttributeError, ValueError):
+        tty = False
+    return not tty or os.environ.get("TERM", "") in ("", "dumb")
 
 
 def run_watch(namespaces: list[str], *, timeout_s: float, duration_s: float, period_s: float,
-              ros_args: list[str] | None = None) -> int:
+              ros_args: list[str] | None = None, plain: bool | None = None) -> int:
     """Watch the seals' nodes in ``namespaces`` until SIGINT/SIGTERM or for ``duration_s``
-    [s] (0: until stopped); a line of gap statistics every ``period_s`` [s]. Returns 1 when a
-    node was not found within ``timeout_s`` [s], else 0."""
+    [s] (0: until stopped); gap statistics over every ``period_s`` [s]. ``plain``: scrolling
+    lines (None: when standard output is not a terminal), else the status screen. Returns 1
+    when a node was not found within ``timeout_s`` [s], else 0."""
     stop: list[int] = []
 
     def on_signal(signum: int, _frame: Any) -> None:
         stop.append(signum)
 
+    out = sys.stdout
+    plain = _use_plain(out) if plain is None else plain
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     rclpy.init(args=[WATCH_NODE_NAME, *(ros_args or [])],
                signal_handler_options=SignalHandlerOptions.NO)
     node = None
     try:
-        node = Watcher(namespaces, period_s=period_s, name=f"{WATCH_NODE_NAME}_{os.getpid()}")
+        node = Watcher(namespaces, out=out, period_s=period_s,
+                       name=f"{WATCH_NODE_NAME}_{os.getpid()}", plain=plain)
         deadline = time.monotonic() + timeout_s
         while not stop and not node.ready() and time.monotonic() < deadline:
             rclpy.spin_once(node, timeout_sec=0.05)
@@ -217,13 +275,13 @@ def run_watch(namespaces: list[str], *, timeout_s: float, duration_s: float, per
             print(f"seal-monitor watch: no seal_monitor node found in {', '.join(missing)} "
                   f"within {timeout_s:g} s (namespace, ROS_DOMAIN_ID?)", file=sys.stderr)
             return 1
-        for view in node.views.values():
-            if view.state is None:
-                node.say(f"[{node.label(view)}] standing alarms not received yet")
         node.start()
         end = time.monotonic() + duration_s if duration_s > 0 else float("inf")
-        while not stop and time.monotonic() < end:
-            rclpy.spin_once(node, timeout_sec=0.05)
+        try:
+            while not stop and time.monotonic() < end:
+                rclpy.spin_once(node, timeout_sec=0.05)
+        finally:
+            node.stop()
         return 0
     finally:
         if node is not None:
