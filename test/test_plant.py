@@ -165,6 +165,13 @@ def test_plant_file_checks(repo_root, tmp_path):
     assert [s.parameters["seal_id"] for s in seals] == ["k101_de", "k101_nde"]
     assert {s.parameters["preset"] for s in seals} == {"n370"}
     assert seals[1].parameters["axial.sign"] == -1.0
+    # a shipped ROS parameter file as a seal's base, its own parameters over it
+    path = tmp_path / "pf.yaml"
+    path.write_text(yaml.safe_dump({"seals": [{"namespace": "/a", "params_file": "nc63.yaml",
+                                               "parameters": {"seal_id": "x"}}]}))
+    (one,) = load_plant(path)
+    assert one.parameters["preset"] == "nc63" and one.parameters["seal_id"] == "x"
+    assert one.parameters["alarms.LOW_GAP.DANGER.latching"] is True
     cases = {
         "namespace /a is also seal": [{"namespace": "/a", "parameters": {"seal_id": "x"}},
                                       {"namespace": "/a", "parameters": {"seal_id": "y"}}],
