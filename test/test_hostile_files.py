@@ -293,3 +293,78 @@ def test_zstd_file_bomb_is_read_to_a_bound(tmp_path, small_bag, gib_frame):
     p = _read_bag_in_subprocess(path)
     assert "Traceback" not in p.stderr, p.stderr[-2000:]
     assert "READ 15" in p.stdout and "decompresses to more than" in p.stdout, p.stdout
+
+
+# -- 4. one line instead of a traceback ------------------------------------------------------
+def _nonutf8(tmp_path: Path) -> Path:
+    path = tmp_path / "latin1.yaml"
+    path.write_bytes(nc63_text().replace("graphite stator ring", "graphite \xe9 ring")
+                     .encode("latin-1"))
+    return path
+
+
+def _deep(tmp_path: Path) -> Path:
+    path = tmp_path / "deep.yaml"
+    path.write_text("name: " + "[" * 20000 + "]" * 20000 + "\n")
+    return path
+
+
+def _restitution(tmp_path: Path) -> Path:
+    path = tmp_path / "restitution.yaml"
+    text = (PRESET_DIR / "contact_compressor.yaml").read_text()
+    assert "  restitution: 0.3" in text
+    path.write_text(text.replace("  restitution: 0.3", "  restitution: 5.0"))
+    return path
+
+
+@pytest.mark.parametrize(("make", "words"), [
+    (_restitution, "face_contact.restitution"),
+    (_nonutf8, "not UTF-8 text (byte 0xe9 at offset"),
+    (_deep, "nested deeper than 64 levels"),
+])
+def test_bad_seal_files_give_one_line(make, words, tmp_path):
+    path = make(tmp_path)
+    p = cli("presets", "--check", str(path), timeout=30)
+    err = assert_one_line(p, 1, words, str(path))
+    assert len(err.strip().splitlines()) == 1, err
+    with pytest.raises(PresetError, match=words.split(" (")[0].replace(".", r"\.")):
+        load_seal_file(path)
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize(("make", "words"), [
+    (_nonutf8, "seal_file: cannot read"),
+    (_deep, "nested deeper than 64 levels"),
+])
+def test_the_node_refuses_them_in_one_line(make, words, tmp_path):
+    path = make(tmp_path)
+    p = cli("node", "--ros-args", "-p", f"seal_file:={path}", timeout=60)
+    err = assert_one_line(p, 2, "seal_monitor: cannot start:", words, str(path))
+    assert len(err.strip().splitlines()) == 1, err
+
+
+def test_non_utf8_metadata_is_named(small_bag, tmp_path):
+    bag = bag_copy(small_bag, tmp_path)
+    meta = bag / "metadata.yaml"
+    meta.write_bytes(meta.read_bytes().replace(b"seal-monitor simulate", b"seal-monitor \xff"))
+    p = cli("analyze", str(bag), "--preset", "nc63", "--no-angle", timeout=45)
+    err = assert_one_line(p, 1, "metadata.yaml", "not UTF-8 text (byte 0xff at offset")
+    assert "seal model" not in err
+
+
+@pytest.mark.parametrize("where", ["yaml", "scenario_json"])
+def test_deeply_nested_custom_data_is_ignored_and_the_waveforms_analysed(
+        where, small_bag, tmp_path):
+    bag = bag_copy(small_bag, tmp_path)
+    if where == "yaml":
+        set_custom_data(bag, "seal_monitor.generator: " + "[" * 20000 + "]" * 20000)
+    else:
+        set_custom_data(bag, "seal_monitor.scenario: '" + "[" * 20000 + "]" * 20000 + "'")
+    p = cli("analyze", str(bag), "--preset", "nc63", "--no-angle", "--json", timeout=45)
+    assert_one_line(p, 0)
+    import json
+
+    doc = json.loads(p.stdout)
+    assert doc["blocks"] == 15 and not doc["damaged"], doc
+    if where == "scenario_json":
+        assert doc["scenario"] is None

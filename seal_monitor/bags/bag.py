@@ -25,6 +25,8 @@ import yaml
 from ..physics.safe_yaml import (
     Refusal,
     UntrustedFileError,
+    YamlRefused,
+    decode_utf8,
     load_yaml_tolerant,
     read_regular_file,
 )
@@ -50,6 +52,30 @@ __all__ = ["Bag"]
 #: ``ZSTD_FILE_RATIO`` times its size, and at least :data:`MIN_ZSTD_FILE_LIMIT_BYTES`.
 ZSTD_FILE_RATIO = 64
 MIN_ZSTD_FILE_LIMIT_BYTES = 256 << 20
+
+
+def _load_metadata(text: str) -> tuple[Any, list[Refusal]]:
+    """metadata.yaml parsed (:func:`.load_yaml_tolerant`). Nesting too deep for the scanner
+    refuses the whole text; when it lies in ``custom_data``, the text is parsed again without
+    that block (rosbag2 writes block style: the block is the lines indented deeper than its
+    key) and the refusal kept, so the bag is read without its custom_data."""
+    try:
+        return load_yaml_tolerant(text)
+    except YamlRefused as err:
+        lines = text.splitlines()
+        start = next((i for i, ln in enumerate(lines) if ln.lstrip().startswith("custom_data:")),
+                     None)
+        if start is None:
+            raise
+        indent = len(lines[start]) - len(lines[start].lstrip())
+        end = start + 1
+        while end < len(lines) and (not lines[end].strip() or
+                                    len(lines[end]) - len(lines[end].lstrip()) > indent):
+            end += 1
+        kept = [*lines[:start], " " * indent + "custom_data: {}", *lines[end:]]
+        doc, refusals = load_yaml_tolerant("\n".join(kept))
+        return doc, [*refusals, Refusal(("rosbag2_bagfile_information", "custom_data"),
+                                        err.reason, err.line)]
 
 
 class Bag:
@@ -155,8 +181,8 @@ class Bag:
     def _read_metadata(self, meta: Path) -> Mapping[str, Any]:
         top = "rosbag2_bagfile_information"
         try:
-            text = read_regular_file(meta, MAX_METADATA_BYTES, what="bag's metadata.yaml")
-            doc, refusals = load_yaml_tolerant(text.decode("utf-8"))
+            raw = read_regular_file(meta, MAX_METADATA_BYTES, what="bag's metadata.yaml")
+            doc, refusals = _load_metadata(decode_utf8(raw, what="bag's metadata.yaml"))
             info = doc[top]
         except UntrustedFileError as err:
             msg = f"{meta}: cannot read the bag's metadata: {err}"

@@ -189,7 +189,10 @@ class BagSource:
             if text:
                 try:
                     return Scenario.from_json(text)
-                except ValueError:
+                except ValueError as err:  # untrusted custom_data: ignored, with a note
+                    note = f"custom_data {SCENARIO_KEY} ignored: {err}"
+                    if note not in bag.notes:
+                        bag.notes.append(note)
                     continue
         return None
 

@@ -56,6 +56,8 @@ DEFAULT_T0_S = 1_700_000_000.0
 #: Size of the internal computation frames (samples). Part of the reproducibility contract: the
 #: noise drawn for a seed depends on it, so changing it changes every noisy bag.
 FRAME_SAMPLES = 16384
+#: Longest scenario text read (JSON from a bag's custom_data, a scenario file) [characters].
+MAX_SCENARIO_CHARS = 1 << 20
 
 _CHANNEL_AXIAL = 0
 _CHANNEL_ANGLE = 1
@@ -355,10 +357,16 @@ class Scenario:
     @classmethod
     def from_json(cls, text: str) -> Scenario:
         """Parse JSON text as written by :meth:`to_json`."""
+        if len(text) > MAX_SCENARIO_CHARS:
+            msg = f"scenario JSON is longer than {MAX_SCENARIO_CHARS} characters"
+            raise ValueError(msg)
         try:
             data = json.loads(text)
         except json.JSONDecodeError as err:
             msg = f"scenario JSON is invalid: {err}"
+            raise ValueError(msg) from None
+        except RecursionError:  # [[[[... from an untrusted bag's custom_data
+            msg = "scenario JSON is nested too deeply"
             raise ValueError(msg) from None
         return cls.from_dict(data)
 
@@ -373,8 +381,10 @@ class Scenario:
         """Parse YAML (safely: no tags that construct objects) or JSON text."""
         import yaml  # optional dependency, only for YAML
 
+        from ..physics.safe_yaml import load_yaml  # no aliases, no deep nesting
+
         try:
-            data = yaml.safe_load(text)
+            data = load_yaml(text)
         except yaml.YAMLError as err:
             msg = f"scenario YAML is invalid: {err}"
             raise ValueError(msg) from None
@@ -404,9 +414,15 @@ class Scenario:
 
 def load_scenario(path: str | Path) -> Scenario:
     """Read a scenario from a YAML or JSON file (:class:`ValueError` if invalid)."""
+    from ..physics.safe_yaml import UntrustedFileError, decode_utf8, read_regular_file
+
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = decode_utf8(read_regular_file(path, MAX_SCENARIO_CHARS, what="scenario file"),
+                           what="scenario file")
+    except UntrustedFileError as err:
+        msg = f"cannot read scenario file {str(path)!r}: {err}"
+        raise ValueError(msg) from None
     except OSError as err:
         msg = f"cannot read scenario file {str(path)!r}: {err.strerror or err}"
         raise ValueError(msg) from None

@@ -20,6 +20,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """0 on success, 1 for an unknown preset or an invalid seal file."""
+    from ..physics.errors import ModelError
     from ..physics.presets import (
         PresetError,
         describe,
@@ -40,6 +41,9 @@ def run(args: argparse.Namespace) -> int:
             return 0
     except PresetError as exc:
         print(f"seal-monitor presets: {exc}", file=sys.stderr)
+        return 1
+    except ModelError as exc:  # a chain the engine refuses: one line, the file named
+        print(f"seal-monitor presets: {args.check or args.show}: {exc}", file=sys.stderr)
         return 1
     for name in list_presets():
         spec = load_preset(name)

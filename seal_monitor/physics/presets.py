@@ -34,7 +34,13 @@ from .chain import (
     Ring,
 )
 from .errors import PresetError
-from .safe_yaml import UntrustedFileError, YamlRefused, load_yaml, read_regular_file
+from .safe_yaml import (
+    UntrustedFileError,
+    YamlRefused,
+    decode_utf8,
+    load_yaml,
+    read_regular_file,
+)
 
 PRESET_DIR = Path(__file__).resolve().parent.parent / "presets"
 MODEL_TYPES = ("contact_single", "gas_single", "two_mass", "three_mass")
@@ -115,6 +121,9 @@ def _number(key: str, v: Any, source: str) -> float:
     if not math.isfinite(x):
         raise PresetError(key, "must be finite", source)
     leaf = key.rsplit(".", 1)[-1]
+    if leaf == "restitution" and not 0.0 <= x <= 1.0:
+        raise PresetError(key, f"must be between 0 and 1 (a coefficient of restitution), "
+                          f"got {x:g}", source)
     rng = _range_for(leaf)
     if rng is not None:
         lo, hi = rng
@@ -145,11 +154,11 @@ def load_seal_file(path: str | Path) -> SealSpec:
     p = Path(path)
     try:
         raw = read_regular_file(p, MAX_SEAL_FILE_BYTES, what="seal file")
+        text = decode_utf8(raw, what="seal file")
     except UntrustedFileError as exc:
         raise PresetError("seal_file", f"cannot read {p}: {exc}") from None
     except OSError as exc:
         raise PresetError("seal_file", f"cannot read {p}: {exc.strerror or exc}") from None
-    text = raw.decode()
     try:
         data = load_yaml(text)
     except YamlRefused as exc:

@@ -16,7 +16,8 @@ What a hostile or broken file could do, and what stops it here:
 
 :func:`load_yaml` refuses the whole document at the first problem (seal files).
 :func:`load_yaml_tolerant` replaces each offending node by ``null`` and returns where it was,
-so a caller can drop just that part (a bag's ``custom_data``) and keep the rest.
+so a caller can drop just that part (a bag's ``custom_data``) and keep the rest; flow nesting
+(``[[[``) past the limit raises in both (the scanner refuses it before it goes deeper).
 
 Errors are :class:`UntrustedFileError` (a :class:`~.errors.ModelError`, the physics layer's
 base, and a ValueError); :class:`YamlRefused` is also a ``yaml.YAMLError``, so older
@@ -63,11 +64,14 @@ class UntrustedFileError(ModelError, ValueError):
 
 class YamlRefused(UntrustedFileError, yaml.YAMLError):
     """YAML refused: an alias, nesting deeper than :data:`MAX_DEPTH`, or a value the safe
-    constructors cannot build; ``key`` is the dotted key path where (``""``: not known)."""
+    constructors cannot build; ``key`` is the dotted key path where (``""``: not known),
+    ``line`` its line (1-based; 0: not known), ``reason`` the message without the line."""
 
-    def __init__(self, message: str, key: str = "") -> None:
-        super().__init__(message)
+    def __init__(self, reason: str, key: str = "", line: int = 0) -> None:
+        super().__init__(f"line {line}: {reason}" if line else reason)
+        self.reason = reason
         self.key = key
+        self.line = line
 
 
 @dataclass(frozen=True)
@@ -101,7 +105,7 @@ class _GuardedLoader(yaml.SafeLoader):
         line = (mark.line + 1) if mark is not None else 0
         path = (*self._path, *self._key(index))
         if self.strict:
-            raise YamlRefused(f"line {line}: {reason}", ".".join(str(p) for p in path))
+            raise YamlRefused(reason, ".".join(str(p) for p in path), line)
         self.refusals.append(Refusal(tuple(path), reason, line))
         return ScalarNode("tag:yaml.org,2002:null", "", mark, mark)
 
@@ -126,6 +130,16 @@ class _GuardedLoader(yaml.SafeLoader):
                 level -= 1
             if level <= 0:
                 return
+
+    def fetch_flow_collection_start(self, token_class: Any) -> None:
+        # Flow nesting (``[[[[...``) is refused in the scanner, before it goes deeper: PyYAML
+        # keeps a possible simple key per flow level and checks them all at every token
+        # (quadratic: 20,000 levels take minutes). Refused in the tolerant mode too.
+        if self.flow_level >= self.max_depth:
+            mark = self.get_mark()
+            raise YamlRefused(f"nested deeper than {self.max_depth} levels",
+                              ".".join(str(p) for p in self._path), mark.line + 1)
+        super().fetch_flow_collection_start(token_class)
 
     def compose_node(self, parent: Any, index: Any) -> Any:
         if self.check_event(AliasEvent):
@@ -176,8 +190,9 @@ def load_yaml(text: str, *, max_depth: int = MAX_DEPTH) -> Any:
 
 
 def load_yaml_tolerant(text: str, *, max_depth: int = MAX_DEPTH) -> tuple[Any, list[Refusal]]:
-    """Parse YAML safely as :func:`load_yaml`, but an alias or a too-deep node becomes
-    ``null`` and is listed in the returned refusals (a syntax error still raises)."""
+    """Parse YAML safely as :func:`load_yaml`, but an alias or a too-deep block node becomes
+    ``null`` and is listed in the returned refusals (a syntax error, and too-deep flow
+    nesting, still raise)."""
     return _load(_TolerantLoader, text, max_depth)
 
 
