@@ -368,3 +368,15 @@ def test_deeply_nested_custom_data_is_ignored_and_the_waveforms_analysed(
     assert doc["blocks"] == 15 and not doc["damaged"], doc
     if where == "scenario_json":
         assert doc["scenario"] is None
+
+
+# -- 5. a namespace that is not a ROS name ---------------------------------------------------
+@pytest.mark.parametrize(("argv", "code"), [
+    (["alarm", "ack", "--ns", "!!bad", "all", "--timeout", "1"], 1),
+    (["watch", "--ns", "!!bad", "--timeout", "1", "--plain"], 2),
+    (["watch", "--ns", "/ok", "--ns", "a//b/9x", "--timeout", "1", "--plain"], 2),
+])
+def test_bad_namespace_is_one_line(argv, code):
+    p = cli(*argv, timeout=30)
+    err = assert_one_line(p, code, "not a ROS namespace")
+    assert len(err.strip().splitlines()) == 1, err

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import time
 from dataclasses import dataclass, field
 
@@ -13,7 +14,7 @@ from seal_monitor_msgs.srv import AcknowledgeAlarm, ResetAlarms, ShelveAlarm
 
 from ..twin.names import ACK_SERVICE, RESET_SERVICE, SHELVE_SERVICE
 
-__all__ = ["SERVICES", "ALARM_NODE_NAME", "CallResult", "call", "full_name"]
+__all__ = ["SERVICES", "ALARM_NODE_NAME", "CallResult", "call", "full_name", "namespace_error"]
 
 #: action -> (service name relative to the seal's namespace, service type)
 SERVICES = {
@@ -23,6 +24,20 @@ SERVICES = {
 }
 #: The client's node name (``_<pid>`` appended).
 ALARM_NODE_NAME = "seal_monitor_alarm"
+
+
+_NS_TOKEN = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+
+
+def namespace_error(ns: str) -> str:
+    """Why ``ns`` is not a ROS namespace (``""``: it is): ROS name rules, checked before
+    rclpy sees a name built from it (it raises with a traceback)."""
+    inner = ns.strip("/")
+    tokens = inner.split("/") if inner else []
+    if len(ns) > 200 or any(not _NS_TOKEN.fullmatch(t) for t in tokens):
+        return (f"--ns {ns[:80]!r}: not a ROS namespace (names of letters, digits and _, "
+                "not starting with a digit, separated by single /)")
+    return ""
 
 
 def full_name(ns: str, relative: str) -> str:
@@ -56,6 +71,8 @@ def call(action: str, ns: str, alarm_id: str, *, duration_s: float | None = None
             return CallResult(False, "", error="shelve needs --duration S (0 unshelves)")
         if not math.isfinite(duration_s):
             return CallResult(False, "", error=f"duration must be finite, got {duration_s}")
+    if namespace_error(ns):
+        return CallResult(False, "", error=namespace_error(ns))
     rel, srv_type = SERVICES[action]
     name = full_name(ns, rel)
     rclpy.init(args=[ALARM_NODE_NAME, *(ros_args or [])])

@@ -27,7 +27,7 @@ from rclpy.signals import SignalHandlerOptions
 from seal_monitor_msgs.msg import AlarmState, GapPrediction, SealAlarm
 
 from ..twin.names import ALARMS_TOPIC, DIAG_TOPIC, GAP_TOPIC, NODE_NAME, STATE_TOPIC
-from .alarm_client import full_name
+from .alarm_client import full_name, namespace_error
 from .qos import latched_profile, output_profile
 from .watch_screen import (
     KIND_NAMES,
@@ -252,7 +252,12 @@ def run_watch(namespaces: list[str], *, timeout_s: float, duration_s: float, per
     """Watch the seals' nodes in ``namespaces`` until SIGINT/SIGTERM or for ``duration_s``
     [s] (0: until stopped); gap statistics over every ``period_s`` [s]. ``plain``: scrolling
     lines (None: when standard output is not a terminal), else the status screen. Returns 1
-    when a node was not found within ``timeout_s`` [s], else 0."""
+    when a node was not found within ``timeout_s`` [s], 2 for a namespace that is not a ROS
+    name, else 0."""
+    bad = [err for err in map(namespace_error, namespaces) if err]
+    if bad:  # before rclpy sees the names (it raises with a traceback)
+        print(f"seal-monitor watch: {bad[0]}", file=sys.stderr)
+        return 2
     stop: list[int] = []
 
     def on_signal(signum: int, _frame: Any) -> None:
