@@ -234,7 +234,7 @@ def test_alarm_services_through_the_cli(live):
 def test_watch_console(live):
     """Standing alarms on start, alarm events as they come, gap statistics every second."""
     env = dict(live.env)
-    proc = subprocess.Popen([str(VENV_BIN / "seal-monitor"), "watch", "--ns", NS,
+    proc = subprocess.Popen([str(VENV_BIN / "seal-monitor"), "watch", "--plain", "--ns", NS,
                              "--duration", "3.5", "--timeout", "30"], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             stdin=subprocess.DEVNULL)
@@ -256,7 +256,9 @@ def test_watch_console(live):
     assert any(" ALARM " in ln and "SENSOR_FAULT.ALERT.axial" in ln for ln in lines), out
     stats = [ln for ln in lines if "gap min" in ln]
     assert len(stats) >= 2, out
-    assert "um (equilibrium 3.027 um)" in stats[0]
+    # issue 18: the equilibrium gap is on the seal's model line now, every line < 100 columns
+    assert any("equilibrium gap 3.027 um" in ln for ln in lines), out
+    assert all(len(ln) <= 100 for ln in lines), out
 
 
 def test_watch_and_alarm_fail_cleanly_without_a_node(live):

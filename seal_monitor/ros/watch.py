@@ -15,6 +15,7 @@ import os
 import shutil
 import signal
 import sys
+import threading
 import time
 from collections import deque
 from typing import Any, TextIO
@@ -43,8 +44,8 @@ from .watch_screen import (
     stamp_s,
 )
 
-__all__ = ["KIND_NAMES", "REDRAW_PERIOD_S", "WATCH_NODE_NAME", "SealView", "Watcher",
-           "contact_line_for_model", "format_alarm", "run_watch", "stamp_s"]
+__all__ = ["CONTACT_PENDING", "KIND_NAMES", "REDRAW_PERIOD_S", "WATCH_NODE_NAME", "SealView",
+           "Watcher", "contact_line_for_model", "format_alarm", "run_watch", "stamp_s"]
 
 #: The console's node name (``_<pid>`` appended by :func:`run_watch`).
 WATCH_NODE_NAME = "seal_monitor_watch"
@@ -54,27 +55,43 @@ _EVENTS_KEPT = 50
 _HIDE_CURSOR, _SHOW_CURSOR = "\x1b[?25l", "\x1b[?25h"
 
 _CONTACT_LINES: dict[str, tuple[float, str]] = {}
+_CONTACT_LOCK = threading.Lock()
+#: The note while the contact line of a model is being computed.
+CONTACT_PENDING = "contact line being computed"
 
 
-def contact_line_for_model(model: str) -> tuple[float, str]:
+def _load_contact_line(model: str) -> None:
+    preset = model.split(" (", 1)[0].strip()
+    try:
+        from ..physics.chain import compile_chain
+        from ..physics.presets import build_model
+        from ..twin.monitor import load_spec
+
+        found = (float(compile_chain(build_model(load_spec(preset, ""))).contact_gap_m), "")
+    except Exception as exc:
+        why = f"no preset {preset!r}" if preset else "no model named"
+        found = (math.nan, f"contact line unknown: {why}, {type(exc).__name__}")
+    with _CONTACT_LOCK:
+        _CONTACT_LINES[model] = found
+
+
+def contact_line_for_model(model: str, wait: bool = False) -> tuple[float, str]:
     """(contact line [m], "") of the preset that GapPrediction.model names ("n370
     (three-mass)"), or (NaN, why) when no preset of that name loads (a seal file's model:
-    GapPrediction does not carry the line). Cached per model text; the first call loads the
-    model (about 1 s)."""
-    if model not in _CONTACT_LINES:
-        preset = model.split(" (", 1)[0].strip()
-        try:
-            from ..physics.chain import compile_chain
-            from ..physics.presets import build_model
-            from ..twin.monitor import load_spec
-
-            line = float(compile_chain(build_model(load_spec(preset, ""))).contact_gap_m)
-            _CONTACT_LINES[model] = (line, "")
-        except Exception as exc:
-            why = f"no preset {preset!r}" if preset else "no model named"
-            _CONTACT_LINES[model] = (math.nan,
-                                     f"contact line unknown: {why}, {type(exc).__name__}")
-    return _CONTACT_LINES[model]
+    GapPrediction does not carry the line). Loading a model takes about a second: the first
+    call starts it in a thread and returns (NaN, :data:`CONTACT_PENDING`) unless ``wait``.
+    Cached per model text."""
+    with _CONTACT_LOCK:
+        if model in _CONTACT_LINES:
+            return _CONTACT_LINES[model]
+        _CONTACT_LINES[model] = (math.nan, CONTACT_PENDING)
+    if wait:
+        _load_contact_line(model)
+    else:
+        threading.Thread(target=_load_contact_line, args=(model,), daemon=True,
+                         name="watch-contact-line").start()
+    with _CONTACT_LOCK:
+        return _CONTACT_LINES[model]
 
 
 class Watcher(Node):
@@ -196,6 +213,8 @@ class Watcher(Node):
             if not view.model:
                 continue
             view.contact_line_m, view.contact_note = contact_line_for_model(view.model)
+            if view.contact_note == CONTACT_PENDING:
+                continue
             key = (view.seal_id, view.model)
             if self._shown_model.get(view.ns) != key:
                 self._shown_model[view.ns] = key

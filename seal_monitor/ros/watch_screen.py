@@ -187,30 +187,32 @@ class SealView:
 
 
 # ---------------------------------------------------------------- alarms
-def _flags(a: Any, date: bool = False) -> list[str]:
+def _flags(a: Any) -> list[str]:
     flags = ["ACTIVE  " if a.active else "returned", "acked  " if a.acknowledged else "UNACKED"]
-    if a.shelved:
-        until = stamp_s(a.shelved_until)
-        flags.append(f"shelved until {iso_utc(until, 0) if date else _hms(until)}")
     if a.latched:
         flags.append("latched")
     if a.first_out:
         flags.append("first-out")
+    if a.shelved:
+        flags.append(f"shelved to {_day_time(stamp_s(a.shelved_until), stamp_s(a.header.stamp))}")
     return flags
 
 
-def _hms(t_s: float) -> str:
-    text = iso_utc(t_s, 0)
-    return text.split("T", 1)[1] if "T" in text else text
+def _day_time(t_s: float, ref_s: float) -> str:
+    """ISO UTC to the second; the time of day only when on the same date as ``ref_s``."""
+    text, ref = iso_utc(t_s, 0), iso_utc(ref_s, 0)
+    return text.split("T", 1)[1] if text[:10] == ref[:10] and "T" in text else text
 
 
 def format_alarm(a: Any, width: int = WIDTH - 4) -> str:
     """One row for a standing SealAlarm record: id (kind.level[.channel]), active/returned,
-    acked/UNACKED, the onset (ISO UTC), shelved/latched/first-out."""
+    acked/UNACKED, latched/first-out/shelved, the onset (ISO UTC to the second; the time of
+    day only when on the record's date)."""
     flags = _flags(a)
-    row = f"{a.alarm_id:<26} {flags[0]} {flags[1]} since {iso_utc(stamp_s(a.onset), 0)}"
+    row = f"{a.alarm_id:<24} {flags[0]} {flags[1]}"
     if len(flags) > 2:
         row += "  " + ", ".join(flags[2:])
+    row += f"  since {_day_time(stamp_s(a.onset), stamp_s(a.header.stamp))}"
     return fit(row, width)
 
 
@@ -229,7 +231,8 @@ def plain_state_lines(view: SealView, width: int = WIDTH) -> list[str]:
     fo = f", first-out {st.first_out_alarm_id}" if st.first_out_alarm_id else ""
     sid = f"seal {st.seal_id}: " if st.seal_id else ""
     lines = [fit(f"[{view.label}] {sid}{len(st.alarms)} standing alarms{fo}", width)]
-    lines += [fit(f"[{view.label}]   {format_alarm(a, width)}", width) for a in st.alarms]
+    pre = f"[{view.label}]   "
+    lines += [pre + format_alarm(a, max(20, width - len(pre))) for a in st.alarms]
     return lines
 
 
@@ -254,9 +257,10 @@ def plain_gap_line(view: SealView, w: Window | None, now_s: float,
                    "alarms", width)
     lift = _um(w.liftoff_m)
     margin = _um(view.margin_m(w))
+    margin = f"{margin} um" if margin != "n/a" else margin
     rej = f", {w.rejected} rejected" if w.rejected else ""
     return fit(f"[{view.label}] {iso_utc(view.last_stamp_s)} gap min {_um(w.gap_lo_m)} um, "
-               f"lift {lift}, margin {margin} um, {w.blocks} blk{rej}", width)
+               f"lift {lift} um, margin {margin}, {w.blocks} blk{rej}", width)
 
 
 def plain_twin_line(view: SealView, width: int = WIDTH) -> str:
