@@ -13,7 +13,6 @@ import sys
 from pathlib import Path
 
 import pytest
-import yaml
 
 from seal_monitor.bags.scenario import Scenario
 from seal_monitor.bags.write import write_scenario_bag
