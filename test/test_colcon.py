@@ -58,7 +58,9 @@ def workspace(tmp_path_factory: pytest.TempPathFactory, venv_bin: Path) -> Path:
             for p in sorted((ws / "log" / "latest_build").glob("*/stdout_stderr.log"))
         )
         pytest.fail(f"colcon build failed ({res.returncode}):\n{res.stdout}\n{res.stderr}{logs}")
+    _share_numba_cache(ws)
     # as a deployment's set-up does: compile the installed copy's numba kernels into its cache
+    # (here mostly loaded from the shared cache; numba recompiles whatever does not match)
     warm = subprocess.run(
         _sourced(ws, venv_bin, "python -m seal_monitor.twin.warmup"),
         env=env,
@@ -69,6 +71,25 @@ def workspace(tmp_path_factory: pytest.TempPathFactory, venv_bin: Path) -> Path:
     if warm.returncode != 0:
         pytest.fail(f"engine warm-up of the colcon install failed:\n{warm.stderr}")
     return ws
+
+
+def _share_numba_cache(ws: Path) -> None:
+    """Seed the install's numba cache with the repository's (the set-up compiled it already).
+
+    numba's cache index is keyed on the source file's modification time and size, not its path,
+    and colcon's install keeps both (copytree and build_py preserve times), so a match is loaded
+    and anything else is recompiled as before. Saves the suite a full compile (2-5 minutes).
+    """
+    site = next((ws / "install/seal_monitor/lib").glob("python3*/site-packages")) / "seal_monitor"
+    for cache in (_ROOT / "seal_monitor").rglob("__pycache__"):
+        files = [f for f in cache.iterdir()
+                 if f.suffix in (".nbi", ".nbc") or f.name == "numba-sources.sha256"]
+        if not files:
+            continue
+        dest = site / cache.relative_to(_ROOT / "seal_monitor")
+        dest.mkdir(parents=True, exist_ok=True)
+        for f in files:
+            shutil.copy2(f, dest / f.name)
 
 
 def _base_env(venv_bin: Path, colcon_home: Path) -> dict[str, str]:
