@@ -7,8 +7,11 @@ analyze_bag` keeps of a bag of any length (nothing per sample of the whole bag).
 - :class:`BlockTable`: one row per axial block (pairs merge past :data:`BLOCK_TABLE_MAX_ROWS`);
 - :class:`Welch`: a streamed Welch spectrum of an input, its lines by :func:`spectral_peaks`;
 - :class:`ZoomAcc`: full-resolution samples around one moment (first alarm, smallest gap);
-- :class:`AnalysisState`: all of them for one analysis, fed the monitor's outputs and events,
-  plus the alarm episodes and the gap/separation extremes.
+- :class:`BatchRuns` (:func:`batch_runs`): the bins of several blocks at once, for
+  :meth:`EnvelopeAcc.extend_runs`.
+
+:class:`~.analysis_state.AnalysisState` (all of them for one analysis) is in
+:mod:`.analysis_state`.
 
 Times are s since the bag's start; SI units (m, rad, s, Hz).
 """
@@ -24,14 +27,12 @@ from typing import Any
 
 import numpy as np
 
-from ..twin.alarms import AlarmEvent, AlarmKind, EventType, monitored_values
-from ..twin.monitor import MonitorConfig, MonitorOutput, SealMonitor
-from .results import AlarmEpisode, Envelope, Peak, Spectrum, Zoom
+from .results import Envelope, Peak, Spectrum, Zoom
 
 __all__ = [
     "BLOCK_TABLE_MAX_ROWS", "ENVELOPE_MAX_BINS",
-    "AnalysisState", "BinPlan", "BlockTable", "EnvelopeAcc", "Welch", "ZoomAcc",
-    "bin_plan", "find_peaks", "spectral_peaks",
+    "BatchRuns", "BinPlan", "BlockTable", "EnvelopeAcc", "Welch", "ZoomAcc",
+    "batch_runs", "bin_plan", "find_peaks", "spectral_peaks",
 ]
 
 # Their caps bound what a long bag adds to analyze's memory (bench/bench_analyze.py): 40 bytes
@@ -90,6 +91,27 @@ def bin_plan(t_rel: np.ndarray, bin_s: float) -> BinPlan:
             keys.append(b0 + j)
             counts.append(c)
     return BinPlan(bin_s, n, np.array(starts, dtype=np.intp), keys, counts)
+
+
+def _fold_runs(keys: list[int], mins: list[float], maxs: list[float], sums: list[float],
+               counts: list[int]) -> tuple[list[int], ...]:
+    """Consecutive runs of one bin merged in order (the sums added left to right)."""
+    k2, mn2, mx2, sm2, c2 = [keys[0]], [mins[0]], [maxs[0]], [sums[0]], [counts[0]]
+    for j in range(1, len(keys)):
+        if keys[j] == k2[-1]:
+            if mins[j] < mn2[-1]:
+                mn2[-1] = mins[j]
+            if maxs[j] > mx2[-1]:
+                mx2[-1] = maxs[j]
+            sm2[-1] += sums[j]
+            c2[-1] += counts[j]
+        else:
+            k2.append(keys[j])
+            mn2.append(mins[j])
+            mx2.append(maxs[j])
+            sm2.append(sums[j])
+            c2.append(counts[j])
+    return k2, mn2, mx2, sm2, c2
 
 
 _ZERO_START = np.zeros(1, dtype=np.intp)
@@ -161,6 +183,41 @@ class EnvelopeAcc:
         if len(idx) > self.max_bins:
             self._coarsen()
 
+    def extend_runs(self, runs: BatchRuns, vals: np.ndarray) -> bool:
+        """Add the stacked blocks ``vals`` (rows, contiguous) cut in ``runs`` (of this bin
+        width): what :meth:`add` with each row's plan adds, one row after the other. False
+        (nothing added) when :meth:`add` would go another way: a value not finite, or so
+        many bins that they would be coarsened on the way."""
+        flat = vals.reshape(-1)
+        starts = runs.starts
+        mins = np.minimum.reduceat(flat, starts)
+        maxs = np.maximum.reduceat(flat, starts)
+        if not (np.isfinite(mins).all() and np.isfinite(maxs).all()):
+            return False
+        if len(self.idx) + starts.size > self.max_bins:
+            return False
+        keys, mn, mx = runs.keys.tolist(), mins.tolist(), maxs.tolist()
+        sm, cnt = np.add.reduceat(flat, starts).tolist(), runs.counts.tolist()
+        if np.any(runs.keys[1:] == runs.keys[:-1]):
+            # a bin continued from one block into the next: fold it, left to right
+            keys, mn, mx, sm, cnt = _fold_runs(keys, mn, mx, sm, cnt)
+        idx = self.idx
+        first = 0
+        if idx and idx[-1] == keys[0]:
+            if mn[0] < self.vmin[-1]:
+                self.vmin[-1] = mn[0]
+            if mx[0] > self.vmax[-1]:
+                self.vmax[-1] = mx[0]
+            self.vsum[-1] += sm[0]
+            self.n[-1] += cnt[0]
+            first = 1
+        idx.extend(keys[first:])
+        self.vmin.extend(mn[first:])
+        self.vmax.extend(mx[first:])
+        self.vsum.extend(sm[first:])
+        self.n.extend(cnt[first:])
+        return True
+
     def _coarsen(self) -> None:
         idx = np.frombuffer(self.idx, np.int64) // 2
         vmin = np.frombuffer(self.vmin, np.float64)
@@ -211,6 +268,18 @@ class BlockTable:
         self.rows += 1
         if self.rows > self.max_rows:
             self._merge_pairs()
+
+    def add_rows(self, *columns: list[float]) -> None:
+        """Several rows, one list per field in the order of :attr:`FIELDS` (as
+        :meth:`add_row` for each in turn)."""
+        k = len(columns[0])
+        if self.rows + k > self.max_rows:  # pairs merge on the way: row by row
+            for values in zip(*columns, strict=True):
+                self.add_row(*values)
+            return
+        for f, col in zip(self.FIELDS, columns, strict=True):
+            self.cols[f].extend(col)
+        self.rows += k
 
     def _merge_pairs(self) -> None:
         c = {f: np.frombuffer(self.cols[f], np.float64) for f in self.FIELDS}
@@ -416,249 +485,32 @@ class ZoomAcc:
         return Zoom(self.reason, self.t_mark, *(c[keep] for c in cols))
 
 
-class AnalysisState:
-    """Everything the analysis accumulates (bounded)."""
+@dataclass
+class BatchRuns:
+    """The runs of samples of stacked blocks (rows) in one bin and one block each."""
 
-    def __init__(self, bin_s: float, pre_s: float, post_s: float, nperseg: int) -> None:
-        self.env_gap = EnvelopeAcc(bin_s)
-        self.env_sep = EnvelopeAcc(bin_s)
-        self.env_z0 = EnvelopeAcc(bin_s)
-        self.table = BlockTable()
-        self.welch = {"axial": Welch(nperseg), "angle": Welch(nperseg)}
-        self.zoom_alarm = ZoomAcc(pre_s, post_s)
-        self.zoom_min = ZoomAcc(pre_s, post_s)
-        self.blocks = 0
-        self.gap_min = math.inf
-        self.gap_max = -math.inf
-        self.gap_min_t = math.nan
-        self.gap_sum = 0.0
-        self.gap_n = 0
-        self.sep_max = 0.0
-        self.n_events = 0
-        self.episodes: list[AlarmEpisode] = []
-        self.open: dict[str, AlarmEpisode] = {}
-        self.pending_inputs: deque[tuple[float, np.ndarray]] = deque()
-        self._last_vals: tuple[np.ndarray, dict[AlarmKind, np.ndarray]] | None = None
-        # what the last block's monitored values are computed from, until they are needed
-        self._vals_from: tuple[Any, ...] | None = None
-        self._ramp_key: tuple[int, float] = (-1, math.nan)
-        self._ramp = np.zeros(0)
-        self._nan_key = -1
-        self._nan = np.zeros(0)
+    bin_s: float
+    starts: np.ndarray  # into the flattened rows
+    keys: np.ndarray  # the bin of each run
+    counts: np.ndarray  # samples in each run
 
-    def input(self, t0: float, x: np.ndarray, fs: float, ch: str, cfg: MonitorConfig) -> None:
-        c = cfg.axial if ch == "axial" else cfg.angle
-        z = c.sign * c.scale * x + c.offset
-        if ch == "axial":
-            self.pending_inputs.append((t0, z))
-        if x.size and math.isfinite(fs) and fs > 0:
-            self.welch[ch].add(z, fs)
 
-    def _times(self, n: int, fs: float) -> np.ndarray:
-        """``np.arange(n) / fs`` (the same for every block of one size and rate)."""
-        if self._ramp_key != (n, fs):
-            self._ramp = np.arange(n) / fs
-            self._ramp.flags.writeable = False
-            self._ramp_key = (n, fs)
-        return self._ramp
+def batch_runs(t2: np.ndarray, bin_s: float) -> BatchRuns:
+    """Runs of the rows of times ``t2`` in bins ``floor(t / bin_s)`` (as :func:`bin_plan`
+    cuts each row), a run never spanning two rows."""
+    b = np.floor(t2 / bin_s).astype(np.int64).ravel()
+    cut = np.empty(b.size, dtype=bool)
+    cut[0] = True
+    np.not_equal(b[1:], b[:-1], out=cut[1:])
+    cut[:: t2.shape[1]] = True
+    starts = np.flatnonzero(cut)
+    return BatchRuns(bin_s, starts, b[starts], np.diff(starts, append=b.size))
 
-    def _nans(self, n: int) -> np.ndarray:
-        """``np.full(n, nan)``, shared (read-only)."""
-        if self._nan_key != n:
-            self._nan = np.full(n, math.nan)
-            self._nan.flags.writeable = False
-            self._nan_key = n
-        return self._nan
 
-    def output(self, mon: SealMonitor, o: MonitorOutput, origin: float, cfg: MonitorConfig,
-               sep_name: str) -> None:
-        self.blocks += 1
-        gap = o.gap_m
-        n = gap.size
-        if n == 0:
-            return
-        fs = o.sample_rate_hz if math.isfinite(o.sample_rate_hz) and o.sample_rate_hz > 0 else 1.0
-        t_first = o.stamp_s - origin
-        t = t_first + self._times(n, fs)
-        res = o.result
-        if sep_name == "stator ring separation" and res is not None:
-            sep = np.full(n, math.nan)
-            k = min(n, res.stator_separation_m.size)
-            # result arrays cover the processed samples (the tail of the block)
-            sep[n - k:] = res.stator_separation_m[-k:] if k else sep[n - k:]
-            sep[~np.isfinite(gap)] = math.nan
-        elif sep_name:
-            sep = o.liftoff_m
-        else:
-            sep = self._nans(n)
-        # the finite gap values: their min, max, sum (as gap[np.isfinite(gap)] gives them)
-        lo = float(gap.min())
-        hi = float(gap.max())
-        if (math.isfinite(lo) and math.isfinite(hi) and gap.flags.c_contiguous
-                and gap.dtype == np.float64):
-            # NaN propagates and an infinity is the min or max: every value is finite
-            g_sum = float(gap.sum())
-            g_n = n
-            g_mean = g_sum / n  # as g.mean(): the sum over the count
-            new_min = lo < self.gap_min
-            if new_min:
-                i = int(np.argmin(gap))
-                self.gap_min = float(gap[i])
-                self.gap_min_t = float(t[i])
-            self.gap_max = max(self.gap_max, hi)
-            self.gap_sum += g_sum
-            self.gap_n += g_n
-        else:
-            finite = np.isfinite(gap)
-            if finite.any():
-                g = gap[finite]
-                i = int(np.argmin(np.where(finite, gap, np.inf)))
-                new_min = float(gap[i]) < self.gap_min
-                if new_min:
-                    self.gap_min = float(gap[i])
-                    self.gap_min_t = float(t[i])
-                lo = float(g.min())
-                hi = float(g.max())
-                g_mean = float(g.mean())
-                self.gap_max = max(self.gap_max, hi)
-                self.gap_sum += float(g.sum())
-                self.gap_n += int(g.size)
-            else:
-                new_min = False
-                lo = hi = g_mean = math.nan
-        if sep is self._nan:
-            sep_hi = math.nan  # no separation in this model
-        else:
-            # the largest finite value (with the min and max finite, every value is)
-            sep_hi = float(sep.max()) if sep.size else math.nan
-            if not (math.isfinite(sep_hi) and math.isfinite(float(sep.min()))
-                    and sep.flags.c_contiguous):
-                sf = sep[np.isfinite(sep)]
-                sep_hi = float(sf.max()) if sf.size else math.nan
-            if math.isfinite(sep_hi):
-                self.sep_max = max(self.sep_max, sep_hi)
-        raw = self._input_for(o.stamp_s, n)
-        plan = bin_plan(t, self.env_gap.bin_s) if math.isfinite(t_first) else None
-        self.env_gap.add(t, gap, plan)
-        if sep is not self._nan:
-            self.env_sep.add(t, sep, plan)
-        self.env_z0.add(t, raw, plan)
-        if res is not None and res.face_contact.size:
-            face = res.face_contact
-            # the mean of the flags: the count over the number (exact in float64)
-            contact = (np.count_nonzero(face) / face.size if face.dtype == np.bool_
-                       else float(np.mean(face)))
-        else:
-            contact = 0.0
-        self.table.add_row(float(t[0]), n, o.samples_rejected, lo, hi, g_mean, sep_hi, contact)
-        self._track_extremes(mon, o, t, gap)
-        block = (t, gap, raw, sep)
-        self.zoom_alarm.add(block)
-        self.zoom_min.add(block)
-        if new_min:
-            self.zoom_min.trigger(self.gap_min_t, "smallest gap")
+def __getattr__(name: str) -> Any:
+    """``AnalysisState``, which moved to :mod:`.analysis_state` (imported on first use)."""
+    if name == "AnalysisState":
+        from .analysis_state import AnalysisState
 
-    def _track_extremes(self, mon: SealMonitor, o: MonitorOutput, t: np.ndarray,
-                        gap: np.ndarray) -> None:
-        """Monitored values of this block (the same :func:`monitored_values` call the monitor
-        makes), to follow the extreme of each open alarm episode between its events. They
-        are computed only when needed: with an alarm episode open, or for an alarm raised
-        before the next block (:meth:`_values`)."""
-        res = o.result
-        self._last_vals = None
-        self._vals_from = None
-        if res is None or res.gap_m.size == 0:
-            return
-        self._vals_from = (mon.spec.model_type, mon.equilibrium_gap_m, mon.closing_force_n,
-                           res, t, gap)
-        if self.open:
-            vals = self._values()
-            assert vals is not None
-            for ep in self.open.values():
-                self._extend(mon, ep, vals[0], vals[1], -math.inf)
-
-    def _values(self) -> tuple[np.ndarray, dict[AlarmKind, np.ndarray]] | None:
-        """The last block's (times, monitored values), ``None`` when it had no result."""
-        if self._vals_from is not None:
-            model_type, heq, fc, res, t, gap = self._vals_from
-            self._vals_from = None
-            k = res.gap_m.size
-            tt = t[-k:]
-            bad = ~np.isfinite(gap[-k:])
-
-            def masked(x: np.ndarray) -> np.ndarray:
-                return np.where(bad, np.nan, x)
-
-            vals = monitored_values(
-                gap_min_m=masked(res.gap_m), gap_equilibrium_m=heq,
-                gap_axial_m=masked(res.gap_axial_m), contact_force_n=masked(res.contact_force_n),
-                closing_force_n=fc,
-                rotor_ring_liftoff_m=masked(res.rotor_ring_liftoff_m)
-                if model_type == "three_mass" else None,
-                stator_separation_m=masked(res.stator_separation_m)
-                if model_type == "contact_single" else None,
-            )
-            self._last_vals = (tt, vals)
-        return self._last_vals
-
-    def _extend(self, mon: SealMonitor, ep: AlarmEpisode, tt: np.ndarray,
-                vals: dict[AlarmKind, np.ndarray], after_s: float) -> None:
-        kind = AlarmKind[ep.kind]
-        v = vals.get(kind)
-        if v is None:
-            return
-        v = v[tt >= after_s]
-        v = v[np.isfinite(v)]
-        if not v.size:
-            return
-        sp = mon.alarms.setpoints.get(f"{ep.kind}.{ep.level}")
-        low = sp is not None and sp.direction == "low"
-        x = float(v.min()) if low else float(v.max())
-        if not math.isfinite(ep.extreme):
-            ep.extreme = x
-        else:
-            ep.extreme = min(ep.extreme, x) if low else max(ep.extreme, x)
-
-    def _input_for(self, stamp_s: float, n: int) -> np.ndarray:
-        """The converted axial samples of the block an output belongs to (outputs come out in
-        the order the blocks went in)."""
-        while self.pending_inputs:
-            t0, z = self.pending_inputs.popleft()
-            if t0 == stamp_s or (math.isnan(t0) and math.isnan(stamp_s)):
-                return z if z.size == n else np.full(n, math.nan)
-        return np.full(n, math.nan)
-
-    def event(self, mon: SealMonitor, ev: AlarmEvent, origin: float) -> None:
-        self.n_events += 1
-        if ev.event == EventType.RAISED:
-            ep = AlarmEpisode(
-                alarm_id=ev.alarm_id, kind=AlarmKind(ev.kind).name, level=ev.level.name,
-                channel=ev.channel, onset_s=ev.onset_s - origin, raised_s=ev.t_s - origin,
-                cleared_s=None, extreme=ev.extreme_value, unit=ev.unit, setpoint=ev.setpoint,
-                text=ev.text, latched=ev.latched, first_out=ev.first_out)
-            self.episodes.append(ep)
-            self.open[ev.alarm_id] = ep
-            last = self._values()
-            if last is not None:
-                self._extend(mon, ep, last[0], last[1], ev.t_s - origin)
-            if self.zoom_alarm.captured is None:
-                self.zoom_alarm.trigger(ev.onset_s - origin if math.isfinite(ev.onset_s)
-                                        else ev.t_s - origin,
-                                        f"first alarm: {ev.alarm_id}")
-        elif ev.event == EventType.CLEARED:
-            ep = self.open.pop(ev.alarm_id, None)
-            if ep is not None:
-                ep.cleared_s = ev.t_s - origin
-                ep.extreme = ev.extreme_value
-        else:
-            ep = self.open.get(ev.alarm_id)
-            if ep is not None and math.isfinite(ev.extreme_value):
-                ep.extreme = ev.extreme_value
-
-    def finish_alarms(self, mon: SealMonitor, origin: float) -> list[AlarmEpisode]:
-        standing = {r.alarm_id: r for r in mon.alarms.standing().alarms}
-        for aid, ep in self.open.items():
-            rec = standing.get(aid)
-            if rec is not None:
-                ep.first_out = rec.first_out
-        return self.episodes
+        return AnalysisState
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -64,12 +64,12 @@ from . import (
     stamp_to_ns,
 )
 from .accumulators import (
-    AnalysisState,
     EnvelopeAcc,
     Welch,
     bin_plan,
     find_peaks,
 )
+from .analysis_state import AnalysisState
 from .results import AlarmEpisode, AnalysisResult, Envelope, Peak, Spectrum, Zoom, to_json
 
 __all__ = [
@@ -315,6 +315,7 @@ def _stream(src: BagSource, feed: MonitorFeed, sink: AnalyzeSink, axial: str,
                          (t_end - origin) if origin is not None else 0.0)
     sink.log_ns = last_log_ns
     feed.flush()
+    acc.flush()
     return _Run(sink.origin, t_end, src.corruption)
 
 
