@@ -213,9 +213,8 @@ class Watcher(Node):
             if not view.model:
                 continue
             view.contact_line_m, view.contact_note = contact_line_for_model(view.model)
-            if view.contact_note == CONTACT_PENDING:
-                continue
-            key = (view.seal_id, view.model)
+            # said when first seen, and again once the contact line is known
+            key = (view.seal_id, view.model, view.contact_note == CONTACT_PENDING)
             if self._shown_model.get(view.ns) != key:
                 self._shown_model[view.ns] = key
                 if self.plain and self.started:
