@@ -27,6 +27,13 @@ edited is marked * and left out of the comparison.
 
     .venv/bin/python bench/bench_analyze.py [--quick] [--durations 1,10,60] [--storage mcap]
         [--modes analyze,out,report] [--cache-dir DIR] [--regenerate]
+        [--baseline REV [--repeat N]]
+
+``--baseline REV`` measures before and after in one run (issue 17): every measurement also
+with the analyze pipeline's own files (``PIPELINE_FILES``: bags/analyze, accumulators,
+analysis_state, results, types, write; twin/feed, outputs, diagnostics) as they are at git
+revision REV, the twin and the bag reading as in the working tree, alternating, side by
+side.
 """
 
 from __future__ import annotations
@@ -127,7 +134,8 @@ sys.exit(code if code >= 0 else 128 - code)
 """
 
 
-def run_child(cmd: list[str], *, cwd: Path | None = None) -> tuple[int, float, float, str, str]:
+def run_child(cmd: list[str], *, cwd: Path | None = None, env: dict[str, str] | None = None
+              ) -> tuple[int, float, float, str, str]:
     """(exit status, wall [s], peak RSS [MB], stdout, stderr) of one run of ``cmd`` (an
     executable path and its arguments). Peak RSS: the command's own ru_maxrss (see
     _RSS_HELPER)."""
@@ -138,7 +146,7 @@ def run_child(cmd: list[str], *, cwd: Path | None = None) -> tuple[int, float, f
             t0 = time.perf_counter()
             rc = subprocess.run([sys.executable, "-S", "-c", _RSS_HELPER, str(rss_file), *cmd],
                                 stdout=out, stderr=err, stdin=subprocess.DEVNULL, cwd=cwd,
-                                check=False).returncode
+                                env=env, check=False).returncode
             wall = time.perf_counter() - t0
         try:
             rss_mb = int(rss_file.read_text()) / 1024.0
@@ -197,17 +205,47 @@ def source_stamp() -> dict[str, int]:
     return {str(p): p.stat().st_mtime_ns for p in (C.REPO / "seal_monitor").rglob("*.py")}
 
 
-def warm_up() -> tuple[float, float, int]:
+def warm_up(env: dict[str, str] | None = None) -> tuple[float, float, int]:
     """One analyze of the small shipped bag before measuring, so a stale numba cache is
     recompiled here and not inside a measured run: (wall [s], peak RSS [MB], exit status)."""
     bag = C.REPO / "bags" / "n370_healthy"
-    rc, wall, rss, _out, _err = run_child([str(_exe()), "analyze", str(bag), "--preset", PRESET])
+    rc, wall, rss, _out, _err = run_child([str(_exe()), "analyze", str(bag), "--preset", PRESET],
+                                          env=env)
     return wall, rss, rc
 
 
-def analyze(bag: Bag, mode: str, work: Path, ref: dict[str, int]) -> Run:
+#: The files of the analyze pipeline that --baseline takes from another revision (issue 17:
+#: analyze's own overhead; the twin and the bag reading stay the working tree's).
+PIPELINE_FILES = (
+    "seal_monitor/bags/analyze.py", "seal_monitor/bags/accumulators.py",
+    "seal_monitor/bags/analysis_state.py", "seal_monitor/bags/results.py",
+    "seal_monitor/bags/types.py", "seal_monitor/bags/write.py", "seal_monitor/twin/feed.py",
+    "seal_monitor/twin/outputs.py", "seal_monitor/twin/diagnostics.py",
+)
+
+
+def baseline_tree(rev: str, dest: Path) -> Path:
+    """A copy of the working tree's ``seal_monitor`` (and ``msg``) under ``dest`` with the
+    :data:`PIPELINE_FILES` as they are at git revision ``rev`` (absent there: removed).
+    Copied with their times and ``__pycache__``, so the numba cache of the engine is used."""
+    for sub in ("seal_monitor", "msg"):
+        shutil.copytree(C.REPO / sub, dest / sub, copy_function=shutil.copy2)
+    for path in PIPELINE_FILES:
+        old = subprocess.run(["git", "show", f"{rev}:{path}"], cwd=C.REPO, capture_output=True,
+                             check=False)
+        target = dest / path
+        if old.returncode == 0:
+            target.write_bytes(old.stdout)
+        else:
+            target.unlink(missing_ok=True)
+    return dest
+
+
+def analyze(bag: Bag, mode: str, work: Path, ref: dict[str, int],
+            env: dict[str, str] | None = None) -> Run:
     """One ``seal-monitor analyze`` run of ``bag`` in ``mode`` (analyze / out / report);
-    ``ref``: the sources' :func:`source_stamp` at the last warm-up."""
+    ``ref``: the sources' :func:`source_stamp` at the last warm-up; ``env``: the command's
+    environment (a ``PYTHONPATH`` to the --baseline tree)."""
     cmd = [str(_exe()), "analyze", str(bag.path), "--preset", PRESET]
     out_bag = work / f"result_{bag.minutes:g}min"
     report = work / f"report_{bag.minutes:g}min"
@@ -216,7 +254,7 @@ def analyze(bag: Bag, mode: str, work: Path, ref: dict[str, int]) -> Run:
     elif mode == "report":
         cmd += ["--report", str(report)]
     load1 = _load1()
-    rc, wall, rss, out, err = run_child(cmd)
+    rc, wall, rss, out, err = run_child(cmd, env=env)
     changed = source_stamp() != ref
     m = re.search(r"analysed in ([0-9.]+) s", out)
     out_bytes = _dir_size(out_bag) if mode == "out" and out_bag.exists() else None
@@ -224,6 +262,50 @@ def analyze(bag: Bag, mode: str, work: Path, ref: dict[str, int]) -> Run:
     shutil.rmtree(report, ignore_errors=True)
     return Run(rc, wall, rss, float(m.group(1)) if m else None, out_bytes, load1, err.strip(),
                changed)
+
+
+def compare(bags: list[Bag], modes: list[str], rev: str, repeat: int) -> None:
+    """Before (the pipeline at ``rev``, :func:`baseline_tree`) and after (the working tree)
+    side by side: per bag and mode, ``repeat`` runs of each, alternating, the best kept."""
+    with tempfile.TemporaryDirectory(prefix="bench_analyze-") as tmp:
+        base = baseline_tree(rev, Path(tmp) / "baseline")
+        envs = {"before": dict(os.environ, PYTHONPATH=str(base)), "after": None}
+        stamp = source_stamp()
+        for name, env in envs.items():
+            w_wall, w_rss, w_rc = warm_up(env)
+            print(f"  warm-up {name}: {w_wall:.1f} s, peak RSS {w_rss:.0f} MB"
+                  + (f", exit {w_rc}" if w_rc else ""), flush=True)
+        rows = []
+        for bag in bags:
+            for mode in modes:
+                best: dict[str, Run] = {}
+                for _ in range(repeat):
+                    for name, env in envs.items():
+                        r = analyze(bag, mode, Path(tmp), stamp, env)
+                        if r.rc != 0:
+                            print(f"  {name} {mode}: exit {r.rc}: {r.stderr[-300:]}")
+                        if name not in best or r.wall_s < best[name].wall_s:
+                            best[name] = r
+                b, a = best["before"], best["after"]
+                dur = bag.minutes * 60.0
+                rows.append([f"{bag.minutes:g}", mode,
+                             f"{b.wall_s:.1f}", f"{a.wall_s:.1f}",
+                             "" if b.analysis_s is None else f"{b.analysis_s:.1f}",
+                             "" if a.analysis_s is None else f"{a.analysis_s:.1f}",
+                             f"{dur / b.wall_s:.1f}", f"{dur / a.wall_s:.1f}",
+                             f"{b.wall_s / a.wall_s:.2f}x",
+                             f"{b.rss_mb:.0f}", f"{a.rss_mb:.0f}",
+                             f"{b.load1:.1f} / {a.load1:.1f}"
+                             + (" *" if a.code_changed or b.code_changed else "")])
+                print(f"  {bag.minutes:g} min {mode}: before {b.wall_s:.1f} s, after "
+                      f"{a.wall_s:.1f} s", flush=True)
+    print(C.table(rows, ["bag [min]", "run", "wall before [s]", "wall after [s]",
+                         "analysis before [s]", "analysis after [s]", "RTF before",
+                         "RTF after", "speed-up", "peak RSS before [MB]",
+                         "peak RSS after [MB]", "load before / after"]))
+    print(f"  before: the pipeline files at {rev} (bench_analyze.PIPELINE_FILES), the rest "
+          "as in the working tree; after: the working tree. RTF: bag duration / process wall "
+          f"time; best of {repeat} alternating run(s) each; * sources edited meanwhile")
 
 
 def _minutes(text: str) -> list[float]:
@@ -263,6 +345,12 @@ def main(argv: list[str] | None = None, *, machine: bool = False) -> None:
                     help=f"where the bags are kept (default ${CACHE_ENV} or {DEFAULT_CACHE})")
     ap.add_argument("--regenerate", action="store_true",
                     help="write the bags again even if cached")
+    ap.add_argument("--baseline", metavar="REV",
+                    help="before/after in one run: each measurement also with the analyze "
+                         "pipeline's files (PIPELINE_FILES) as they are at git revision REV, "
+                         "alternating, side by side")
+    ap.add_argument("--repeat", type=int, default=1,
+                    help="with --baseline: runs of each, the best (least disturbed) kept")
     args = ap.parse_args(argv)
     minutes = args.durations or list(QUICK_MINUTES if args.quick else DEFAULT_MINUTES)
     cache = args.cache_dir or Path(os.environ.get(CACHE_ENV) or DEFAULT_CACHE)
@@ -273,6 +361,10 @@ def main(argv: list[str] | None = None, *, machine: bool = False) -> None:
           f"angle in 20 ms blocks, {args.storage}; one run each; cache {cache})")
 
     bags = [get_bag(m, args.storage, cache, args.regenerate) for m in minutes]
+    if args.baseline:
+        compare(bags, args.modes, args.baseline, max(args.repeat, 1))
+        print(f"  total {time.perf_counter() - t_start:.0f} s")
+        return
 
     def warm() -> dict[str, int]:
         stamp = source_stamp()

@@ -145,7 +145,7 @@ def _dtype(basetype: str) -> np.dtype:
 
 def _default_value(store: Typestore, desc: tuple[Any, Any]) -> Any:
     nodetype, detail = desc
-    kind = int(getattr(nodetype, "value", nodetype))
+    kind = int(nodetype)
     if kind == 1:  # BASE
         base = detail[0]
         if base == "string":
@@ -157,18 +157,18 @@ def _default_value(store: Typestore, desc: tuple[Any, Any]) -> Any:
         return build_message(store, detail, {})
     sub, length = detail
     if kind == 3:  # ARRAY
-        if int(getattr(sub[0], "value", sub[0])) == 1 and sub[1][0] != "string":
+        if int(sub[0]) == 1 and sub[1][0] != "string":
             return np.zeros(length, dtype=_dtype(sub[1][0]))
         return [_default_value(store, sub) for _ in range(length)]
     # SEQUENCE
-    if int(getattr(sub[0], "value", sub[0])) == 1 and sub[1][0] != "string":
+    if int(sub[0]) == 1 and sub[1][0] != "string":
         return np.zeros(0, dtype=_dtype(sub[1][0]))
     return []
 
 
 def _convert(store: Typestore, desc: tuple[Any, Any], value: Any, where: str) -> Any:
     nodetype, detail = desc
-    kind = int(getattr(nodetype, "value", nodetype))
+    kind = int(nodetype)
     if kind == 1:
         if detail[0] in ("byte", "char", "uint8") and isinstance(value, (bytes, bytearray)):
             if len(value) != 1:
@@ -183,9 +183,22 @@ def _convert(store: Typestore, desc: tuple[Any, Any], value: Any, where: str) ->
             return _ns_to_time(store, round(value * 1e9))
         return build_message(store, detail, value, _where=where)
     sub, _length = detail
-    if int(getattr(sub[0], "value", sub[0])) == 1 and sub[1][0] != "string":
+    if int(sub[0]) == 1 and sub[1][0] != "string":
         return np.ascontiguousarray(value, dtype=_dtype(sub[1][0]))
     return [_convert(store, sub, item, f"{where}[{idx}]") for idx, item in enumerate(value)]
+
+
+_FIELDS: dict[tuple[int, str], tuple[Typestore, Any, frozenset[str]]] = {}
+
+
+def _fields_and_names(store: Typestore, msgtype: str) -> tuple[Any, frozenset[str]]:
+    """``store.fielddefs[msgtype]``'s fields and the set of their names (kept per store)."""
+    hit = _FIELDS.get((id(store), msgtype))
+    if hit is None or hit[0] is not store:
+        fields = store.fielddefs[msgtype][1]
+        hit = (store, fields, frozenset(name for name, _ in fields))
+        _FIELDS[(id(store), msgtype)] = hit
+    return hit[1], hit[2]
 
 
 def build_message(store: Typestore, msgtype: str, value: Any = None, *, _where: str = "") -> Any:
@@ -209,13 +222,12 @@ def build_message(store: Typestore, msgtype: str, value: Any = None, *, _where: 
         msg = f"{_where or msgtype}: expected a mapping or a {msgtype} message, got {got}"
         raise ValueError(msg)
     data = dict(value or {})
-    _consts, fields = store.fielddefs[msgtype]
-    names = [name for name, _ in fields]
-    unknown = sorted(set(data) - set(names))
+    fields, names = _fields_and_names(store, msgtype)
+    unknown = sorted(set(data) - names) if not names.issuperset(data) else None
     if unknown:
         msg = (
             f"{_where or msgtype}: unknown field(s) {', '.join(unknown)} "
-            f"(fields: {', '.join(names)})"
+            f"(fields: {', '.join(name for name, _ in fields)})"
         )
         raise ValueError(msg)
     kwargs = {}

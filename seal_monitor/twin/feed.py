@@ -98,6 +98,9 @@ class TickClock:
         """The ticks due up to measurement time ``t_s`` [s] (each once), with whether
         /diagnostics is due at it; a jump back of more than a second restarts the schedule."""
         period = self.tick_period_s
+        base = self.base
+        if base is not None and base + (self.k - 1) * period - 1.0 <= t_s < base + self.k * period:
+            return []  # nothing due yet (most blocks): the same test as below, done once
         if self.base is None or t_s < self.base + (self.k - 1) * period - 1.0:
             self.base = float(math.floor(t_s))
             self.k = int(math.floor((t_s - self.base) / period)) + 1
