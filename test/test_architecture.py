@@ -9,8 +9,17 @@ from pathlib import Path
 import pytest
 
 PKG = Path(__file__).resolve().parent.parent / "seal_monitor"
-#: Layer rank: a module may import its own layer and the layers of lower rank only.
-RANK = {"physics": 0, "twin": 1, "bags": 2, "fleet": 3, "opcua": 3, "ros": 4, "commands": 5}
+#: What each layer may import of the package (besides itself): arrows only downward, and the
+#: shells beside each other (ros/ and bags/ never import each other; commands/ compose them).
+ALLOWED = {
+    "physics": set(),
+    "twin": {"physics"},
+    "bags": {"twin", "physics"},
+    "opcua": {"twin", "physics"},
+    "ros": {"opcua", "twin", "physics"},
+    "fleet": {"bags", "twin", "physics"},
+    "commands": {"ros", "fleet", "opcua", "bags", "twin", "physics"},
+}
 SOURCES = sorted(PKG.rglob("*.py"))
 
 
@@ -47,11 +56,10 @@ def test_imports_point_downward_and_rclpy_stays_in_ros(path: Path) -> None:
         if name == "rclpy" or name.startswith("rclpy."):
             assert layer == "ros", where
         parts = name.split(".")
-        if layer in RANK and len(parts) > 1 and parts[0] == "seal_monitor":
+        if layer in ALLOWED and len(parts) > 1 and parts[0] == "seal_monitor":
             target = parts[1]
-            if target in RANK and target != layer:
-                assert RANK[target] < RANK[layer], where
-                assert {layer, target} != {"fleet", "opcua"}, where
+            if target in ALLOWED and target != layer:
+                assert target in ALLOWED[layer], where
 
 
 @pytest.mark.parametrize("path", SOURCES, ids=lambda p: str(p.relative_to(PKG)))

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import sys
+import threading
+from typing import Any
 
 HELP = """Publish the seal_monitor_msgs/Waveform topics of one or several bags (merged in time
 order) into the live ROS 2 graph, paced on the bags' receive times, as `ros2 bag play` would.
@@ -55,16 +57,32 @@ def _error(text: str) -> None:
     print(f"{PROG}: error: {text}", file=sys.stderr)
 
 
+def replay(opts: Any, *, log: Any = print, stop: threading.Event | None = None) -> Any:
+    """Plan the replay from the bags (``seal_monitor.bags.replay``) and publish it
+    (``seal_monitor.ros.replay``); returns the ``ReplayReport``.
+
+    Raises ``seal_monitor.bags.BagError`` (bag problems, before anything is published),
+    ``NoSubscribers``, ``ValueError`` (bad options). A bag damaged part-way is played as far
+    as it can be read; the report's ``damage`` says what was lost.
+    """
+    from seal_monitor.bags.replay import Lateness, ReplayReport, plan_replay
+    from seal_monitor.ros.replay import publish
+
+    rep = ReplayReport()
+    plan = plan_replay(opts)
+    try:
+        publish(plan, opts, rep, Lateness(), log=log, stop=stop)
+    finally:
+        plan.close()
+    return rep
+
+
 def run(args: argparse.Namespace) -> int:
     """Replay; returns the exit status (see HELP)."""
     try:
         from seal_monitor import bags
-        from seal_monitor.ros.replay import (
-            NoSubscribers,
-            ReplayOptions,
-            parse_remap,
-            replay,
-        )
+        from seal_monitor.bags.replay import ReplayOptions, parse_remap
+        from seal_monitor.ros.replay import NoSubscribers
     except Exception as err:  # a broken install is reported, not traced
         _error(f"cannot load the replay tools: {type(err).__name__}: {err}")
         return 1

@@ -1,5 +1,6 @@
-"""The ROS layer: everything that imports rclpy lives here (layer: ros -> bags -> twin ->
-physics; the commands reach rclpy only through this package).
+"""The ROS layer: everything that imports rclpy lives here (layer: ros -> twin -> physics,
+beside bags/, which it does not import; the commands reach rclpy only through this package
+and compose it with the bag layer, as ``seal-monitor replay`` does).
 
 - :mod:`.node`: the live node (``SealMonitorNode``, ``main``), a thin adapter over the
   twin's monitor, with its collaborators :mod:`.params` (declare, validate in on_set, apply

@@ -2,7 +2,8 @@
 
 The plan (bags merged in receive-time order, topics, remapping, namespace, QoS from the
 recorded offered profiles, the pacing schedule) is made without rclpy by
-:func:`seal_monitor.bags.replay.plan_replay`; this module publishes it. Each message's serialized
+:func:`seal_monitor.bags.replay.plan_replay`; this module publishes it (``seal-monitor replay``
+composes the two: the ROS layer does not import the bag layer). Each message's serialized
 bytes are published unchanged (CDR; other serializations are re-encoded) at the pace of the
 bag's receive timestamps:
 
@@ -33,29 +34,18 @@ from typing import Any
 
 import numpy as np
 
-from ..bags import QosProfile, stamp_to_ns
-from ..bags.replay import (
-    Lateness,
-    ReplayOptions,
-    ReplayPlan,
-    ReplayReport,
-    output_topic,
-    parse_remap,
-    plan_replay,
-    qos_from_recorded,
-)
 from ..twin.names import REPLAY_NODE_NAME
 from .errors import RosError
 
-__all__ = ["ReplayOptions", "ReplayReport", "NoSubscribers", "replay", "parse_remap",
-           "output_topic", "qos_from_recorded"]
+__all__ = ["NoSubscribers", "publish"]
 
 
 class NoSubscribers(RosError, RuntimeError):
     """``wait_subscribers`` was not reached within ``wait_timeout_s``."""
 
 
-def _rclpy_qos(p: QosProfile) -> Any:
+def _rclpy_qos(p: Any) -> Any:
+    """rclpy's QoSProfile for a recorded profile (``bags.qos.QosProfile``)."""
     from rclpy.qos import (
         DurabilityPolicy,
         HistoryPolicy,
@@ -78,7 +68,7 @@ def _waveform_bytes(m: Any, waveform_cls: Any) -> Any:
     if m.serialization == "cdr" and m.raw is not None:
         return bytes(m.raw)
     msg = waveform_cls()
-    ns = stamp_to_ns(m.msg.header.stamp)
+    ns = int(m.msg.header.stamp.sec) * 1_000_000_000 + int(m.msg.header.stamp.nanosec)
     msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ns, 1_000_000_000)
     msg.header.frame_id = str(m.msg.header.frame_id)
     msg.sample_rate_hz = float(m.msg.sample_rate_hz)
@@ -86,28 +76,24 @@ def _waveform_bytes(m: Any, waveform_cls: Any) -> Any:
     return msg
 
 
-def replay(opts: ReplayOptions, *, log: Callable[[str], None] = print,
-           stop: threading.Event | None = None) -> ReplayReport:
-    """Publish the bags' Waveform topics live (see the module docstring).
+def publish(plan: Any, opts: Any, rep: Any, lateness: Any, *,
+            log: Callable[[str], None] = print, stop: threading.Event | None = None) -> None:
+    """Publish a replay plan live (see the module docstring), filling the report ``rep``.
 
-    Raises :class:`seal_monitor.bags.BagError` (bag problems, before anything is
-    published), :class:`NoSubscribers`, ``ValueError`` (bad options). A bag damaged part-way
-    is played as far as it can be read; the report's ``damage`` says what was lost.
+    ``plan``: a :class:`seal_monitor.bags.replay.ReplayPlan` (from ``plan_replay(opts)``);
+    ``opts``: its ``ReplayOptions``; ``rep``: a ``ReplayReport``; ``lateness``: a
+    ``Lateness`` accumulator (timing errors of the publications [s]). The ROS layer does not
+    import the bag layer: ``seal-monitor replay`` (commands/replay.py) composes the two.
+    Raises :class:`NoSubscribers`. The caller closes the plan.
     """
     stop = stop or threading.Event()
     info = (lambda s: None) if opts.quiet else log
-    rep = ReplayReport()
-    plan = plan_replay(opts)
-    try:
-        rep.topics = dict(plan.outputs)
-        _run(opts, plan, rep, stop, info)
-    finally:
-        plan.close()
-    return rep
+    rep.topics = dict(plan.outputs)
+    _run(opts, plan, rep, stop, info, lateness)
 
 
-def _run(opts: ReplayOptions, plan: ReplayPlan, rep: ReplayReport, stop: threading.Event,
-         info: Callable[[str], None]) -> None:
+def _run(opts: Any, plan: Any, rep: Any, stop: threading.Event,
+         info: Callable[[str], None], lateness: Any) -> None:
     import rclpy
     from rclpy.duration import Duration
     from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -126,7 +112,6 @@ def _run(opts: ReplayOptions, plan: ReplayPlan, rep: ReplayReport, stop: threadi
     rclpy.init(args=[REPLAY_NODE_NAME, *opts.ros_args], context=context,
                signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node(REPLAY_NODE_NAME, context=context)
-    lateness = Lateness()
     try:
         pubs = {}
         for n in plan.topics:
@@ -202,7 +187,7 @@ def _run(opts: ReplayOptions, plan: ReplayPlan, rep: ReplayReport, stop: threadi
             signal.signal(sig, handler)
 
 
-def _wait_subscribers(pubs: dict[str, Any], opts: ReplayOptions, stop: threading.Event,
+def _wait_subscribers(pubs: dict[str, Any], opts: Any, stop: threading.Event,
                       info: Callable[[str], None]) -> None:
     want = opts.wait_subscribers
     deadline = time.monotonic() + opts.wait_timeout_s
