@@ -379,3 +379,26 @@ def test_bad_namespace_is_one_line(argv, code):
     p = cli(*argv, timeout=30)
     err = assert_one_line(p, code, "not a ROS namespace")
     assert len(err.strip().splitlines()) == 1, err
+
+
+@pytest.mark.parametrize("loader", ["plant", "fleet", "opcua"])
+def test_configuration_files_refuse_alias_bombs_and_fifos(loader, tmp_path):
+    """The plant file (node --seals), the fleet's seals file and the OPC UA configuration are
+    read as the seal files are: no aliases, regular files only, bounded size."""
+    from seal_monitor.fleet.errors import SealsFileError
+    from seal_monitor.fleet.seals import load_seals
+    from seal_monitor.opcua.config import load_config
+    from seal_monitor.opcua.errors import ConfigError
+    from seal_monitor.ros.errors import StartupError
+    from seal_monitor.ros.plant import load_plant
+
+    load, error = {"plant": (load_plant, StartupError), "fleet": (load_seals, SealsFileError),
+                   "opcua": (load_config, ConfigError)}[loader]
+    bomb = tmp_path / "bomb.yaml"
+    bomb.write_text("\n".join(laughs()) + "\n")
+    with pytest.raises(error, match="alias"):
+        load(bomb)
+    fifo = tmp_path / "fifo.yaml"
+    os.mkfifo(fifo)
+    with pytest.raises(error, match="FIFO"):
+        load(fifo)

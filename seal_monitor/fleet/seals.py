@@ -35,6 +35,7 @@ from typing import Any
 import yaml
 
 from ..bags import qualify_topic
+from ..physics.safe_yaml import UntrustedFileError, read_yaml_file
 from ..twin.names import ANGLE_TOPIC, AXIAL_TOPIC, DEFAULT_PRESET
 from .errors import NoBagsFound, SealsFileError
 
@@ -168,7 +169,9 @@ def load_seals(path: str | os.PathLike[str], *, check_models: bool = True) -> li
     p = Path(path)
     where = str(p)
     try:
-        doc = yaml.safe_load(p.read_text())
+        doc = read_yaml_file(p, what="seals file")
+    except UntrustedFileError as err:
+        raise SealsFileError(f"{where}: {err}") from None
     except OSError as err:
         raise SealsFileError(f"{where}: {err.strerror or err}") from None
     except yaml.YAMLError as err:

@@ -27,6 +27,7 @@ from urllib.parse import urlparse
 
 import yaml
 
+from ..physics.safe_yaml import UntrustedFileError, read_yaml_file
 from .errors import ConfigError
 from .passwords import check_hash_format
 
@@ -318,7 +319,9 @@ def load_config(path: str | Path) -> OpcUaConfig:
     """Read and check the configuration file ``path``; ConfigError saying what is wrong."""
     p = Path(path)
     try:
-        data = yaml.safe_load(p.read_text(encoding="utf-8"))
+        data = read_yaml_file(p, what="OPC UA configuration")
+    except UntrustedFileError as exc:
+        raise ConfigError(f"{p}: {exc}") from None
     except OSError as exc:
         raise ConfigError(f"{p}: {exc.strerror or exc}") from None
     except yaml.YAMLError as exc:

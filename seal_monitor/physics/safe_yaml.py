@@ -238,3 +238,16 @@ def decode_utf8(data: bytes, *, what: str = "file") -> str:
         bad = data[exc.start:exc.start + 1]
         raise UntrustedFileError(f"the {what} is not UTF-8 text (byte 0x{bad.hex()} at offset "
                                  f"{exc.start})") from None
+
+
+#: Largest configuration file read by :func:`read_yaml_file` by default [bytes].
+MAX_CONFIG_BYTES = 1 << 20
+
+
+def read_yaml_file(path: str | os.PathLike[str], *, max_bytes: int = MAX_CONFIG_BYTES,
+                   what: str = "file") -> Any:
+    """A configuration file (plant file, seals file, OPC UA config) read as untrusted YAML:
+    a regular file of at most ``max_bytes`` [bytes], UTF-8, no aliases, bounded nesting.
+    Raises OSError (cannot be opened), :class:`UntrustedFileError` (not a small regular
+    UTF-8 file; a ``ValueError``), :class:`YamlRefused` or ``yaml.YAMLError``."""
+    return load_yaml(decode_utf8(read_regular_file(path, max_bytes, what=what), what=what))

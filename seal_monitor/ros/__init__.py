@@ -23,7 +23,8 @@ from typing import Any
 #: public name -> module (relative to this package) that defines it
 _EXPORTS = {
     "RosError": "errors", "StartupError": "errors",
-    "SealMonitorNode": "node", "main": "node",
+    "SealMonitorNode": "node", "main": "node", "run_nodes": "node",
+    "load_plant": "plant", "publish": "replay", "NoSubscribers": "replay",
     "NodeParameters": "params", "PARAMS": "params", "Param": "params",
     "AlarmServices": "services", "NodeDiagnostics": "diagnostics",
     "node_profiles": "qos", "AlarmStateFile": "state_file",

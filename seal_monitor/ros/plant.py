@@ -38,6 +38,7 @@ from typing import Any
 import yaml
 from rclpy.parameter import Parameter
 
+from ..physics.safe_yaml import UntrustedFileError, read_yaml_file
 from ..twin.names import NODE_NAME
 from .errors import StartupError
 from .node import (
@@ -93,8 +94,9 @@ def _flatten(d: Any, where: str, prefix: str = "") -> dict[str, Any]:
 
 def _read_yaml(path: Path, what: str) -> Any:
     try:
-        with path.open(encoding="utf-8") as f:
-            return yaml.safe_load(f)
+        return read_yaml_file(path, what=what)
+    except UntrustedFileError as exc:
+        raise StartupError(f"{what} {path}: {exc}") from None
     except OSError as exc:
         raise StartupError(f"{what} {path}: {exc.strerror or exc}") from None
     except yaml.YAMLError as exc:

@@ -13,15 +13,21 @@ import importlib
 from typing import Any
 
 __all__ = [
-    "AlarmManager", "ChannelConfig", "MonitorConfig", "MonitorOutput", "SealMonitor",
-    "StreamingTwin", "TwinError", "load_spec", "setpoints_for",
+    "AlarmManager", "ChannelConfig", "MonitorConfig", "MonitorFeed", "MonitorOutput",
+    "NullSink", "SealMonitor", "Sink", "StreamingTwin", "TickClock", "TwinError", "iso_utc",
+    "load_spec", "setpoints_for",
 ]
 
 _WHERE = {
     "AlarmManager": ".alarms",
     "ChannelConfig": ".config",
     "MonitorConfig": ".config",
+    "MonitorFeed": ".feed",
     "MonitorOutput": ".results",
+    "NullSink": ".feed",
+    "Sink": ".feed",
+    "TickClock": ".feed",
+    "iso_utc": ".timefmt",
     "SealMonitor": ".monitor",
     "StreamingTwin": ".stream",
     "TwinError": ".errors",
