@@ -432,16 +432,45 @@ def spectral_peaks(freqs: np.ndarray, psd: np.ndarray, df: float, shaft_hz: floa
 
 def find_peaks(x: np.ndarray, height: float) -> tuple[list[int], list[float]]:
     """``scipy.signal.find_peaks(x, height=height, prominence=0.0)``: the peaks (local maxima,
-    the middle of a plateau, at least ``height``) and their prominences, as lists.
+    the middle of a plateau, at least ``height``) and their prominences, computed as scipy
+    computes them (``test_find_peaks_matches_scipy`` checks it against scipy on random data).
 
-    scipy.signal is imported here, on the first spectrum, not with this module: importing it
-    raises the peak resident size of a process that has loaded the bag tools from 151 to
-    196 MB (measured, ``ru_maxrss``), for every user of ``seal_monitor.bags`` (replay, fleet,
-    the consoles) where only the end of an analysis needs it."""
-    from scipy.signal import find_peaks as _scipy_find_peaks
+    Why a port and not scipy.signal (issue 12 asks for the library unless a measured reason is
+    written next to it): importing scipy.signal raises the peak resident size of a process that
+    has loaded the bag tools from 152 to 197 MB (``ru_maxrss``, measured 2026-12-18), which
+    takes ``analyze --report`` of a 3-minute bag from 275 to 306 MB, over benchmark 5's
+    300 MB target (docs/performance.md); the peak finding itself is 30 lines.
 
-    idx, props = _scipy_find_peaks(x, height=height, prominence=0.0)
-    return idx.tolist(), props["prominences"].tolist()
+    A local maximum: samples of one value with a smaller sample on either side. Prominence:
+    the peak's height above the higher of its two bases, each the lowest sample between the
+    peak and the nearest sample that is higher (or not comparable: NaN), or the end."""
+    v = x.tolist()
+    peaks = []
+    i, i_max = 1, len(v) - 1
+    while i < i_max:
+        if v[i - 1] < v[i]:
+            ahead = i + 1
+            while ahead < i_max and v[ahead] == v[i]:
+                ahead += 1
+            if v[ahead] < v[i]:
+                peaks.append((i + ahead - 1) // 2)
+                i = ahead
+        i += 1
+    idx: list[int] = []
+    proms: list[float] = []
+    for k in peaks:
+        xp = v[k]
+        if not height <= xp:
+            continue
+        stop = np.flatnonzero(~(x[:k] <= xp))  # where the walk to the left ends
+        left_min = float(x[(int(stop[-1]) + 1 if stop.size else 0):k + 1].min())
+        stop = np.flatnonzero(~(x[k + 1:] <= xp))
+        right_min = float(x[k:(k + 1 + int(stop[0]) if stop.size else x.size)].min())
+        prom = xp - max(left_min, right_min)
+        if 0.0 <= prom:
+            idx.append(k)
+            proms.append(prom)
+    return idx, proms
 
 
 class ZoomAcc:
