@@ -553,7 +553,7 @@ def run_case(name: str, case: Case, blocks: int, warmup: int, env: dict[str, str
                 f"node's /diagnostics disagree with the GapPredictions: processed "
                 f"{ax.get('samples_processed')} vs {res.predicted} finite, rejected "
                 f"{ax.get('samples_rejected')} vs {res.rejected_gp}")
-    except Exception as exc:  # noqa: BLE001 - a benchmark reports, it does not fail
+    except Exception as exc:  # a benchmark reports, it does not fail
         res.error = f"{type(exc).__name__}: {exc}"
     finally:
         if pub_proc is not None and pub_proc.poll() is None:

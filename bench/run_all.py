@@ -59,7 +59,7 @@ def main() -> None:
         t0 = time.perf_counter()
         try:
             importlib.import_module(mod).main(argv)
-        except Exception:  # noqa: BLE001 - report and go on with the others
+        except Exception:  # report and go on with the others
             print(f"Benchmark {num} ({title}) failed:")
             traceback.print_exc()
         print(f"  ({time.perf_counter() - t0:.0f} s)")
