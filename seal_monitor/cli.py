@@ -117,7 +117,7 @@ def build_parser(selected: str | None = None) -> argparse.ArgumentParser:
             formatter_class=argparse.RawDescriptionHelpFormatter,
         )
         module.add_arguments(cmd)
-        cmd.set_defaults(func=module.run)
+        cmd.set_defaults(func=module.run, _parser=cmd)
     return parser
 
 
@@ -140,7 +140,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     raw = list(sys.argv[1:] if argv is None else argv)
     own, ros_args = split_ros_args(raw)
     parser = build_parser(_find_command(own))
-    args = parser.parse_args(own)
+    args, extra = parser.parse_known_args(own)
+    if extra:  # the command's own usage, not the top level's
+        getattr(args, "_parser", parser).error(f"unrecognized arguments: {' '.join(extra)}")
     if args.command is None:
         parser.print_help()
         return 2

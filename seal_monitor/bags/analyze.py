@@ -217,7 +217,8 @@ class AnalyzeSink(NullSink):
         """Write the standing alarms on ``seal/alarm_state``."""
         if self.writer is not None:
             assert self.topics is not None
-            self.writer.write(self.topics.state, outputs.alarm_state(standing),
+            self.writer.write(self.topics.state,
+                              outputs.alarm_state(standing, now_s=self.log_ns * 1e-9),
                               msgtype=ALARM_STATE, log_time_ns=self.log_ns)
 
     def on_timer(self, t_s: float) -> None:

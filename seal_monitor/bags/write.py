@@ -182,6 +182,30 @@ class BagWriter(Writer):
 
     STORAGE_PLUGINS = {**Writer.STORAGE_PLUGINS, StoragePlugin.MCAP: McapStorageWriter}
 
+    def close(self) -> None:
+        """Close the bag; its metadata names the ROS distribution (``ros_distro: jazzy``, as
+        rosbag2 writes it) where rosbags writes ``rosbags``, in metadata.yaml and in the copy
+        the storage file keeps."""
+        storage = self.storage
+        if storage is not None:
+            close_storage = storage.close
+
+            def close_with_distro(version: int, metadata: str) -> None:
+                close_storage(version, _with_distro(metadata))
+
+            storage.close = close_with_distro  # type: ignore[method-assign]
+        super().close()
+        if self.metapath.is_file():
+            self.metapath.write_text(_with_distro(self.metapath.read_text("utf8")), "utf8")
+
+
+#: The ROS distribution the project's bags say they were written for.
+ROS_DISTRO = "jazzy"
+
+
+def _with_distro(metadata: str) -> str:
+    return metadata.replace("ros_distro: rosbags", f"ros_distro: {ROS_DISTRO}")
+
 
 def _open_writer(path: Path, storage: str, mode: CompressionMode) -> Writer:
     writer = BagWriter(path, version=9, storage_plugin=_storage_plugin(storage))

@@ -6,7 +6,9 @@ import argparse
 import json
 import math
 import sys
+import tempfile
 import time
+from pathlib import Path
 from typing import Any, TextIO
 
 from seal_monitor.twin.names import ANGLE_TOPIC, AXIAL_TOPIC, DEFAULT_PRESET
@@ -70,7 +72,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="no progress bar (it is shown only on a terminal anyway)")
 
 
+#: The messages _error printed in this run (``--json`` turns the last into an error object).
+_ERRORS: list[str] = []
+
+
 def _error(text: str) -> None:
+    """Print one error line on stderr (and keep it for ``--json``)."""
+    _ERRORS.append(text)
     print(f"{PROG}: error: {text}", file=sys.stderr)
 
 
@@ -137,14 +145,44 @@ def format_summary(r: Any) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Analyse, print, write the optional outputs; returns the exit status (see HELP)."""
+    """Analyse, print, write the optional outputs; returns the exit status (see HELP).
+
+    With ``--json``, a run that fails before its result prints a JSON object on stdout too:
+    ``{"error": "<the message>", "exit_code": N}``."""
+    _ERRORS.clear()
+    status, printed = _run(args)
+    if args.json and not printed:
+        json.dump({"error": _ERRORS[-1] if _ERRORS else "failed", "exit_code": status},
+                  sys.stdout)
+        sys.stdout.write("\n")
+        sys.stdout.flush()
+    return status
+
+
+def _report_folder_problem(folder: str) -> str | None:
+    """Why ``--report FOLDER`` cannot be written, found before the analysis (None: it can)."""
+    path = Path(folder)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=path, prefix=".seal_monitor-write-test-"):
+            pass
+    except OSError as err:
+        return f"--report {folder}: cannot write there: {err.strerror or err}"
+    return None
+
+
+def _run(args: argparse.Namespace) -> tuple[int, bool]:
+    """The run; returns (exit status, whether the result was printed)."""
+    if args.report and (problem := _report_folder_problem(args.report)):
+        _error(problem)
+        return EXIT_USAGE, False
     try:
         from seal_monitor import bags
         from seal_monitor.bags.analyze import analyze_bag
         from seal_monitor.physics.presets import PresetError
     except Exception as err:  # a broken install is reported, not traced
         _error(f"cannot load the analysis: {type(err).__name__}: {err}")
-        return EXIT_ERROR
+        return EXIT_ERROR, False
     angle_topic = None if args.no_angle else (args.angle_topic or ANGLE_TOPIC)
     progress = None
     if not args.no_progress and sys.stderr.isatty():
@@ -157,26 +195,26 @@ def run(args: argparse.Namespace) -> int:
             overwrite=args.force, progress=progress,
         )
     except bags.BagExists as err:
-        _error(f"{err} (use --force to overwrite)")
-        return EXIT_USAGE
+        _error(str(err))
+        return EXIT_USAGE, False
     except (bags.BagTopicMissing, bags.BagTypeMismatch) as err:
         _error(f"{err}. Nothing analysed.")
-        return EXIT_ERROR
+        return EXIT_ERROR, False
     except bags.BagError as err:
         _error(str(err))
-        return EXIT_ERROR
+        return EXIT_ERROR, False
     except PresetError as err:
         _error(f"invalid seal: {err}")
-        return EXIT_USAGE
+        return EXIT_USAGE, False
     except OSError as err:
         _error(f"{err.filename or ''}: {err.strerror or err}")
-        return EXIT_ERROR
+        return EXIT_ERROR, False
     except ValueError as err:
         _error(f"cannot set up the seal model: {err}")
-        return EXIT_USAGE
+        return EXIT_USAGE, False
     except Exception as err:  # never a traceback for the user
         _error(f"the analysis failed: {type(err).__name__}: {err}")
-        return EXIT_ERROR
+        return EXIT_ERROR, False
     finally:
         if progress is not None:
             progress.close()
@@ -211,4 +249,4 @@ def run(args: argparse.Namespace) -> int:
             kinds = ", ".join(sorted({f"{a.kind} {a.level}" for a in hits}))
             print(f"{PROG}: --fail-on {args.fail_on}: {kinds}", file=sys.stderr)
             status = EXIT_FAIL_ON
-    return status
+    return status, True

@@ -261,7 +261,7 @@ class SealMonitorNode(Node):
         if st.version != self._store.saved_version:
             self.save_state()
         msg = AlarmState()
-        d = outputs.alarm_state(st)
+        d = outputs.alarm_state(st, now_s=self._clock_s())
         alarms = d.pop("alarms")
         fill(msg, d)
         msg.alarms = [fill(SealAlarm(), a) for a in alarms]

@@ -118,10 +118,16 @@ def seal_alarm(ev: AlarmEvent) -> dict[str, Any]:
     }
 
 
-def alarm_state(st: StandingAlarms) -> dict[str, Any]:
-    """seal_monitor_msgs/AlarmState of the standing alarms."""
+def alarm_state(st: StandingAlarms, now_s: float | None = None) -> dict[str, Any]:
+    """seal_monitor_msgs/AlarmState of the standing alarms. The stamp is the time of their
+    last change; before any change (the snapshot a node publishes at start) it is ``now_s``
+    [s] (the node's clock, or a bag's start offline), never 1970."""
+    if math.isfinite(st.t_s):
+        t_s = st.t_s
+    else:
+        t_s = now_s if now_s is not None and math.isfinite(now_s) else 0.0
     return {
-        "header": header(st.t_s if math.isfinite(st.t_s) else 0.0),
+        "header": header(t_s),
         "seal_id": st.seal_id,
         "alarms": [seal_alarm(a) for a in st.alarms],
         "first_out_alarm_id": st.first_out_id,
