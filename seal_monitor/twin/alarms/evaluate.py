@@ -576,6 +576,33 @@ class StateEvaluator:
         return (f"{name} returned: {q} {_fmt(value, cfg.unit)} {op} "
                 f"{_fmt(cfg.return_threshold, cfg.unit)} for {cfg.off_delay_s:g} s")
 
+    @staticmethod
+    def _state_args(kind: int, level: int, channel: str, t_s: float, hint: str = ""
+                    ) -> tuple[AlarmKind, AlarmLevel, float]:
+        """A state alarm's kind, level and time [s], checked (ValueError says what is wrong)."""
+        k = AlarmKind(kind)
+        lv = AlarmLevel(level)
+        if k not in STATE_KINDS:
+            raise ValueError(f"{k.name} is an analog alarm{hint}")
+        if not isinstance(channel, str) or (channel and not _CHANNEL_RE.match(channel)):
+            raise ValueError(f"bad channel name {channel!r} (letters, digits, _ and -)")
+        t = float(t_s)
+        if not math.isfinite(t):
+            raise ValueError(f"t_s must be finite, got {t_s!r}")
+        return k, lv, t
+
+    def _state_alarm(self, k: AlarmKind, lv: AlarmLevel, channel: str) -> _Alarm:
+        """The state alarm of (kind, level, channel), made on first use (hold the lock)."""
+        sp = self._setpoints.get(make_alarm_id(k, lv))
+        if sp is None:
+            raise ValueError(f"no setpoint configured for {make_alarm_id(k, lv)}")
+        aid = make_alarm_id(k, lv, channel)
+        a = self._alarms.get(aid)
+        if a is None:
+            a = _Alarm(sp, channel)
+            self._add(a)
+        return a
+
     def set_state(self, kind: int, level: int, active: bool, t_s: float, text: str = "",
                   channel: str = "") -> list[AlarmEvent]:
         """Set or clear the condition of a state alarm (SENSOR_FAULT, MODEL_FAULT) at t_s.
@@ -586,27 +613,13 @@ class StateEvaluator:
         level without a setpoint, a bad channel name or a non-finite time. A disabled alarm
         ignores the call.
         """
-        k = AlarmKind(kind)
-        lv = AlarmLevel(level)
-        if k not in STATE_KINDS:
-            raise ValueError(f"{k.name} is an analog alarm: feed it through update()")
-        if not isinstance(channel, str) or (channel and not _CHANNEL_RE.match(channel)):
-            raise ValueError(f"bad channel name {channel!r} (letters, digits, _ and -)")
+        k, lv, t = self._state_args(kind, level, channel, t_s,
+                                    ": feed it through update()")
         if not isinstance(text, str):
             raise ValueError("text must be a string")
-        t = float(t_s)
-        if not math.isfinite(t):
-            raise ValueError(f"t_s must be finite, got {t_s!r}")
         with self._lock:
             self._gen += 1
-            sp = self._setpoints.get(make_alarm_id(k, lv))
-            if sp is None:
-                raise ValueError(f"no setpoint configured for {make_alarm_id(k, lv)}")
-            aid = make_alarm_id(k, lv, channel)
-            a = self._alarms.get(aid)
-            if a is None:
-                a = _Alarm(sp, channel)
-                self._add(a)
+            a = self._state_alarm(k, lv, channel)
             if not a.cfg.enabled:
                 return []
             init = self._fo_set()

@@ -30,7 +30,6 @@ from .setpoints import (
     EventType,
     check_setpoints,
     default_setpoints,
-    make_alarm_id,
     pair_problem,
 )
 from .store import AlarmStore
@@ -345,24 +344,10 @@ class AlarmManager(AnalogEvaluator, StateEvaluator, AlarmStore, Annunciator):
         the saved alarm state was lost): raised and returned at ``t_s`` [s] at once, so it
         stands, unacknowledged, until an operator acknowledges it. The manager's time base
         (:attr:`now_s`) is not moved: ``t_s`` may be on another clock than the samples."""
-        k = AlarmKind(kind)
-        if k not in STATE_KINDS:
-            raise ValueError(f"{k.name} is an analog alarm")
-        if not isinstance(channel, str) or (channel and not _CHANNEL_RE.match(channel)):
-            raise ValueError(f"bad channel name {channel!r} (letters, digits, _ and -)")
-        t = float(t_s)
-        if not math.isfinite(t):
-            raise ValueError(f"t_s must be finite, got {t_s!r}")
+        k, lv, t = self._state_args(kind, level, channel, t_s)
         with self._lock:
             self._gen += 1
-            sp = self._setpoints.get(make_alarm_id(k, level))
-            if sp is None:
-                raise ValueError(f"no setpoint configured for {make_alarm_id(k, level)}")
-            aid = make_alarm_id(k, level, channel)
-            a = self._alarms.get(aid)
-            if a is None:
-                a = _Alarm(sp, channel)
-                self._add(a)
+            a = self._state_alarm(k, lv, channel)
             init = self._fo_set()
             protos: list[_Proto] = []
             a.cond_text = text
