@@ -332,12 +332,16 @@ class InputChecks:
         fs = self.stats[ch].sample_rate_hz
         if len(sp) < sp.maxlen or not math.isfinite(fs):
             return ""
-        rates = np.fromiter(sp, float, len(sp))
-        measured = float(np.median(rates))
+        # checked every block on the hot path: a median of a few floats in plain Python
+        # (np.median's call overhead was ~10 % of the monitor's per-block cost; same value)
+        rates = sorted(sp)
+        mid = len(rates) // 2
+        measured = rates[mid] if len(rates) % 2 else (rates[mid - 1] + rates[mid]) / 2.0
         tol = self.config.rate_tolerance
         if abs(measured - fs) <= tol * fs:
             return ""
-        if _count(np.abs(rates - measured) <= tol * measured) < 0.75 * rates.size:
+        steady = sum(1 for r in rates if abs(r - measured) <= tol * measured)
+        if steady < 0.75 * len(rates):
             return ""  # no steady rate (blocks of two sources interleaving): not this
 
         return (f"stamped sample rate {fs:g} Hz, but the stamps advance at {measured:.6g} Hz "
