@@ -75,11 +75,9 @@ def _t(stamp: Any) -> float:
 def contact_line_m(preset: str = "", seal_file: str = "") -> float:
     """The contact line of a seal [m]: the gap at which asperity contact sets in (4 sigma of
     the combined roughness; 0 for a contact seal), from its preset or seal file."""
-    from ..physics.chain import compile_chain
-    from ..physics.presets import build_model
-    from ..twin.monitor import load_spec
+    from ..twin.specs import contact_gap_m
 
-    return float(compile_chain(build_model(load_spec(preset, seal_file))).contact_gap_m)
+    return contact_gap_m(preset, seal_file)
 
 
 def _name(enum: Any, value: int) -> str:

@@ -63,11 +63,9 @@ CONTACT_PENDING = "contact line being computed"
 def _load_contact_line(model: str) -> None:
     preset = model.split(" (", 1)[0].strip()
     try:
-        from ..physics.chain import compile_chain
-        from ..physics.presets import build_model
-        from ..twin.monitor import load_spec
+        from ..twin.specs import contact_gap_m
 
-        found = (float(compile_chain(build_model(load_spec(preset, ""))).contact_gap_m), "")
+        found = (contact_gap_m(preset, ""), "")
     except Exception as exc:
         why = f"no preset {preset!r}" if preset else "no model named"
         found = (math.nan, f"contact line unknown: {why}, {type(exc).__name__}")

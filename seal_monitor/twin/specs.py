@@ -12,7 +12,7 @@ from ..physics.presets import (
 )
 from .alarms import AlarmKind, AlarmLevel, AlarmSetpoint, default_setpoints, make_alarm_id
 
-__all__ = ["load_spec", "setpoints_for"]
+__all__ = ["contact_gap_m", "load_spec", "setpoints_for"]
 
 
 def load_spec(preset: str = "", seal_file: str = "") -> SealSpec:
@@ -20,6 +20,16 @@ def load_spec(preset: str = "", seal_file: str = "") -> SealSpec:
     if bool(preset) == bool(seal_file):
         raise ValueError("give exactly one of preset or seal_file")
     return load_preset(preset) if preset else load_seal_file(seal_file)
+
+
+def contact_gap_m(preset: str = "", seal_file: str = "") -> float:
+    """The contact line of a seal [m] from its preset or seal file: the gap at which asperity
+    contact of the faces sets in (4 sigma of the combined roughness; 0 for a contact seal).
+    For consumers of GapPrediction, which does not carry it (builds the model: 1-3 s)."""
+    from ..physics.chain import compile_chain
+    from ..physics.presets import build_model
+
+    return float(compile_chain(build_model(load_spec(preset, seal_file))).contact_gap_m)
 
 
 def setpoints_for(spec: SealSpec) -> dict[str, AlarmSetpoint]:
